@@ -1,4 +1,4 @@
-"""Linearisation and modal analysis (operating points, modes, FRFs, Campbell).
+"""Linearisation and modal analysis (operating points, linear models, labelled modes, FRFs, Campbell, NLPs).
 
 Each module exports its public names here; add new modules below.
 """
@@ -15,15 +15,9 @@ from .planetary import (
     transverse_pressure_angle,
 )
 from .operating_point import OperatingPoint, TrimError, operating_point, snapshot, trim
-from .linear_model import (
-    ELECTRICAL_POLE,
-    GEAR_MODE,
-    STIFFNESS_MODELS,
-    DrivetrainMode,
-    LinearModel,
-    control_name,
-    linearize,
-)
+from .linear_model import LinearModel, control_name
+from .drivetrain_modes import ELECTRICAL_POLE, GEAR_MODE, PLANET_MODE, DrivetrainMode, drivetrain_modes
+from .linearization import STIFFNESS_MODELS, linearize
 from .studies import FrequencyResponse, campbell_crossings, eigenfrequency_track, frequency_response
 
 __all__ = [
@@ -46,13 +40,16 @@ __all__ = [
     "operating_point",
     "snapshot",
     "trim",
-    # linear_model
+    # linear model and its modes
     "LinearModel",
-    "DrivetrainMode",
-    "linearize",
     "control_name",
+    "DrivetrainMode",
+    "drivetrain_modes",
     "GEAR_MODE",
+    "PLANET_MODE",
     "ELECTRICAL_POLE",
+    # linearisation
+    "linearize",
     "STIFFNESS_MODELS",
     # studies
     "FrequencyResponse",

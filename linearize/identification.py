@@ -16,8 +16,10 @@ Records (:func:`load_record`)
     increasing and uniform, the values free of NaN.
 
 Fit (:func:`fit_parameters`)
-    Single shooting: one ``casadi.integrator`` over the record's own time
-    grid, called with the fitted parameters θ as CasADi symbols. With CVODES
+    Single shooting: one integrator over the record's own time grid, made by
+    the run front's SUNDIALS backend (:func:`workbench.solvers.integrator`,
+    options :class:`~workbench.solvers.CVODES` or :class:`~workbench.solvers.IDAS`),
+    called with the fitted parameters θ as CasADi symbols. With CVODES
     (default) the ODE :attr:`System.ode_dae` is integrated together with its
     forward sensitivity states ``S = dx/dθ`` (``dS/dt = f_x S + f_θ``, built
     by CasADi's symbolic Jacobians), so one run gives the residual
@@ -43,7 +45,7 @@ Tied parameters
 
 The record's sampling is the simulation's output grid: the first sample is
 the initial state ``x0`` at ``t = record_t[0]``; inputs are held piecewise
-constant between samples as in :func:`workbench.simulate.simulate`.
+constant between samples as in every run (:func:`workbench.solvers.input_matrix`).
 """
 
 from __future__ import annotations
@@ -58,6 +60,7 @@ import casadi as ca
 import numpy as np
 
 from workbench.errors import InputError, WorkbenchError, unknown_name
+from workbench.solvers import CVODES, IDAS, AdaptiveOptions, input_matrix, integrator
 from workbench.system import System
 
 __all__ = ["FitError", "ParameterFit", "fit_parameters", "load_record", "check_time_axis"]
@@ -282,7 +285,7 @@ def fit_parameters(
     tie: Mapping[str, Sequence[str]] | None = None,
     rtol: float = 1e-8,
     atol: float = 1e-9,
-    solver: str = "cvodes",
+    solver: str | AdaptiveOptions = "cvodes",
     ipopt_options: Mapping | None = None,
     raise_on_failure: bool = True,
 ) -> ParameterFit:
@@ -307,14 +310,16 @@ def fit_parameters(
     x0 : dict, optional
         Start state by state name, physical units (others: declared starts).
     inputs : dict, optional
-        External inputs as in :func:`~workbench.simulate.simulate` (constant
+        External inputs as in :func:`~workbench.solvers.simulate` (constant
         or function of the time grid); others take their port default.
     tie : dict, optional
         ``label -> [names...]`` for 3-tuple entries of ``params``.
+    solver : str or CVODES or IDAS
+        ``"cvodes"`` (default; z eliminated, :attr:`System.ode_dae`) or
+        ``"idas"``, or their option set; a name takes the tolerances below.
     rtol, atol : float
-        Integrator tolerances (atol on the *scaled* states).
-    solver : str
-        ``"cvodes"`` (z eliminated, :attr:`System.ode_dae`) or ``"idas"``.
+        Integrator tolerances for a solver given by name (atol on the *scaled*
+        states).
     ipopt_options : dict, optional
         Extra IPOPT options (``{"max_iter": 50}``, ...).
     raise_on_failure : bool
@@ -334,8 +339,6 @@ def fit_parameters(
     FitError
         If IPOPT does not report success; carries IPOPT's status.
     """
-    from workbench.simulate import _input_matrix
-
     t = np.asarray(record_t, dtype=float).ravel()
     y_meas = np.asarray(record_x, dtype=float).ravel()
     check_time_axis(t, "record_t")
@@ -344,16 +347,22 @@ def fit_parameters(
     if not np.all(np.isfinite(y_meas)):
         raise InputError("record_x", f"record holds {int((~np.isfinite(y_meas)).sum())} NaN or infinite values")
     iy = system.index("y", channel)
-    if solver not in ("cvodes", "idas"):
-        raise InputError("solver", f"expected 'cvodes' or 'idas', got {solver!r}")
+    if isinstance(solver, str):
+        if solver not in ("cvodes", "idas"):
+            raise InputError("solver", f"expected 'cvodes' or 'idas', got {solver!r}")
+        opts = (CVODES if solver == "cvodes" else IDAS)(rtol=rtol, atol=atol, max_num_steps=100000)
+    elif isinstance(solver, AdaptiveOptions):
+        opts = solver
+    else:
+        raise InputError("solver", f"expected 'cvodes', 'idas' or their option set, got {solver!r}")
     labels, groups, v0, lo, hi = _fit_spec(system, params, tie)
     for n in fixed or {}:
         for lab, g in zip(labels, groups):
             if n in g:
                 raise InputError(n, f"parameter is both fixed and fitted (by '{lab}')")
     p_num = system.parameters(fixed)
-    xs0 = system.start_state(x0) / system.x_scale
-    U = _input_matrix(system, inputs, t)
+    xs0 = system.start_state(x0, p_num) / system.x_scale
+    U = input_matrix(system, inputs, t)
 
     # parameter vector as an expression of the fitted values
     theta = ca.MX.sym("theta", len(labels))
@@ -370,8 +379,7 @@ def fit_parameters(
     if not scale > 0:
         raise InputError("record_x", "record is all zeros; nothing to fit")
     U_out = np.column_stack([U[:, 1], U[:, 1:]]) if U.size else np.zeros((0, n))  # sample 0 takes the first interval's input
-    opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 100000}
-    if solver == "cvodes":
+    if opts.name == "cvodes":
         Y, Jy = _ode_shooting(system, t, xs0, U, U_out, theta, p_expr, iy, opts)
     else:
         Y = _dae_shooting(system, t, xs0, U, U_out, p_num, p_expr, iy, opts)
@@ -445,7 +453,7 @@ def _ode_shooting(system: System, t, xs0, U, U_out, theta, p_expr, iy, opts):
     aug = {"t": system.t, "x": ca.vertcat(system.x, ca.vec(S)), "p": ca.vertcat(theta, tau), "u": system.u,
            "ode": ca.vertcat(ode, ca.vec(dS))}
     grid = t[1:] - t[0]
-    Fs = _expand(lambda e: ca.integrator("identification_sens", "cvodes", aug, 0.0, grid, opts | {"expand": e}))
+    Fs = _expand(lambda e: integrator("identification_sens", opts, aug, grid, expand=e))
     dy = ca.mtimes(ca.jacobian(y, system.x), S) + ca.jacobian(y, theta)
     yf = ca.Function("y_channel", [system.t, system.x, S, theta, tau, system.u], [y, dy])
     n = t.size
@@ -465,7 +473,7 @@ def _dae_shooting(system: System, t, xs0, U, U_out, p_num, p_expr, iy, opts):
     tau = ca.MX.sym("t_offset")
     d = {k: (ca.substitute(v, system.t, system.t + tau) if k in ("ode", "alg") else v) for k, v in system.dae.items()}
     d["p"] = ca.vertcat(system.p, tau)
-    F = ca.integrator("identification_sim", "idas", d, 0.0, t[1:] - t[0], opts | {"calc_ic": True})
+    F = integrator("identification_sim", opts, d, t[1:] - t[0])
     args = {"x0": xs0, "p": ca.vertcat(p_expr, t[0])}
     if U.size:
         args["u"] = U[:, 1:]

@@ -50,6 +50,8 @@ __all__ = [
     "RIGID_BODY",
     "REAL_POLE",
     "OSCILLATORY",
+    "UNSTABLE_REAL_POLE",
+    "normalise_shape",
 ]
 
 RIGID_BODY = "rigid-body"
@@ -151,7 +153,7 @@ def _names(field: str, names, n: int, default_prefix: str = "q") -> list[str]:
     return names
 
 
-def _normalise(vec: np.ndarray) -> np.ndarray:
+def normalise_shape(vec: np.ndarray) -> np.ndarray:
     """Scale so that max |.| = 1 and that component is real positive."""
     k = int(np.argmax(np.abs(vec)))
     peak = vec[k]
@@ -273,7 +275,7 @@ def modes_from_mass_stiffness(
     scale = float(np.max(np.abs(w2))) if w2.size else 0.0
     modes = []
     for j in range(n):
-        phi = _normalise(V[:, j])
+        phi = normalise_shape(V[:, j])
         if scale == 0.0 or abs(w2[j]) <= rigid_rtol * scale:
             label, lam = RIGID_BODY, 0.0
         elif w2[j] > 0.0:
@@ -380,7 +382,7 @@ def modes_from_state_space(
         if is_real:
             pos = np.real(pos)
             vel = np.real(vel)
-        shape = _normalise(pos) if p and np.linalg.norm(pos) > 1e-12 * vnorm else np.zeros(p)
+        shape = normalise_shape(pos) if p and np.linalg.norm(pos) > 1e-12 * vnorm else np.zeros(p)
         share = _energy_share(vel, M) if np.linalg.norm(vel) > 1e-12 * vnorm else None
         modes.append(_mode(value, shape, position_states, share, label, real_shape=False))
 
@@ -395,7 +397,7 @@ def modes_from_state_space(
         Ur, sr, _ = np.linalg.svd(R, full_matrices=False)
         basis = Ur[:, : int(np.sum(sr > 1e-6 * sr[0]))][:, :rank]
         for k in range(basis.shape[1]):
-            phi = _normalise(basis[:, k])
+            phi = normalise_shape(basis[:, k])
             modes.append(
                 _mode(0.0, phi, position_states, _energy_share(phi, M), RIGID_BODY, real_shape=True)
             )

@@ -163,8 +163,8 @@ def operating_point(system: System, t: float = 0.0, *, x: Mapping[str, float] | 
     ``u`` (by name) default to the declared values; the algebraic variables
     are solved to satisfy ``g = 0``.
     """
-    xv = system.start_state(x)
     pv = system.parameters(p)
+    xv = system.start_state(x, pv)
     uv = _u_vector(system, u)
     return _point(system, t, xv, _consistent_z(system, t, xv, pv, uv), pv, uv, "start")
 
@@ -281,8 +281,8 @@ def trim(system: System, fixed: Mapping[str, float] | None = None, free: Sequenc
     """
     fixed = dict(fixed or {})
     free = list(free)
-    x = system.start_state()
     pv = system.parameters(p)
+    x = system.start_state(p=pv)
     uv = _u_vector(system, u)
     vecs = {"x": x, "p": pv, "u": uv}
     kinds = {}

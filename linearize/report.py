@@ -1,7 +1,7 @@
 """Building blocks of eigenfrequency reports: mode tables, mode-shape bars, frequency-response plots.
 
-Problem-specific reports (e.g. :mod:`problems.kinelectric.eigen`) compose
-these; nothing here knows a particular drivetrain.
+Problem-specific reports compose these; nothing here knows a particular
+drivetrain (the body and element groups are the caller's).
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from .linear_model import ELECTRICAL_POLE, DrivetrainMode
+from .drivetrain_modes import ELECTRICAL_POLE, DrivetrainMode
 
 __all__ = ["markdown_table", "mode_rows", "mode_table", "plot_mode_shapes", "plot_frequency_responses", "body_share"]
 
@@ -25,29 +25,30 @@ def markdown_table(headers: Sequence[str], rows: Sequence[Sequence]) -> list[str
 
 
 def body_share(mode: DrivetrainMode, prefix: str) -> float:
-    """Sum of the kinetic-energy shares of bodies whose name starts with ``prefix`` (e.g. ``'planet'``)."""
+    """Sum of the kinetic-energy shares of bodies whose name starts with ``prefix`` (e.g. ``'gear.planet'``)."""
     return float(sum(v for k, v in mode.kinetic_energy_share.items() if k.startswith(prefix)))
 
 
-def mode_rows(modes: Sequence[DrivetrainMode], bodies: Sequence[str] = ("sun", "ring", "planet"),
-              mesh_groups: Sequence[str] = ("mesh.sp", "mesh.rp"), f_max_Hz: float = math.inf,
-              electrical: bool = False) -> list[list[str]]:
-    """Rows (f, ζ, label, kinetic energy per body group, elastic energy per mesh group) of the mechanical modes."""
+def mode_rows(modes: Sequence[DrivetrainMode], bodies: Sequence[str], elastic_groups: Sequence[str],
+              f_max_Hz: float = math.inf, electrical: bool = False) -> list[list[str]]:
+    """Rows (f, ζ, label, kinetic energy per body group, elastic energy per element group) of the mechanical modes.
+
+    ``bodies`` and ``elastic_groups`` are name prefixes (``"gear.planet"``, ``"gear.sp"``).
+    """
     rows = []
     for m in modes:
         if (m.label == ELECTRICAL_POLE and not electrical) or m.frequency_Hz > f_max_Hz:
             continue
         ke = [f"{100 * body_share(m, b):.1f}" for b in bodies]
-        pe = [f"{100 * sum(v for k, v in m.elastic_energy_share.items() if k.startswith(g)):.1f}" for g in mesh_groups]
+        pe = [f"{100 * sum(v for k, v in m.elastic_energy_share.items() if k.startswith(g)):.1f}" for g in elastic_groups]
         rows.append([f"{m.frequency_Hz:.1f}", f"{m.damping_ratio:.4f}", m.label, *ke, *pe])
     return rows
 
 
-def mode_table(modes: Sequence[DrivetrainMode], bodies=("sun", "ring", "planet"), mesh_groups=("mesh.sp", "mesh.rp"),
-               **kw) -> list[str]:
+def mode_table(modes: Sequence[DrivetrainMode], bodies: Sequence[str], elastic_groups: Sequence[str], **kw) -> list[str]:
     """Markdown table of :func:`mode_rows` with a header naming the energy columns."""
-    headers = ["f, Hz", "damping ratio", "label"] + [f"KE {b}*, %" for b in bodies] + [f"PE {g}*, %" for g in mesh_groups]
-    return markdown_table(headers, mode_rows(modes, bodies, mesh_groups, **kw))
+    headers = ["f, Hz", "damping ratio", "label"] + [f"KE {b}*, %" for b in bodies] + [f"PE {g}*, %" for g in elastic_groups]
+    return markdown_table(headers, mode_rows(modes, bodies, elastic_groups, **kw))
 
 
 def plot_mode_shapes(modes: Mapping[str, DrivetrainMode], path, bodies: Sequence[str] | None = None, title: str | None = None):

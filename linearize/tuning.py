@@ -30,7 +30,7 @@ import numpy as np
 from workbench.errors import InputError, unknown_name
 from workbench.system import System
 
-from .linear_model import _jacobian_function, _meshes, _ports, _variant, linearize
+from .linearization import frozen_values, injection_points, jacobian_function, linearization_variant, linearize
 from .operating_point import OperatingPoint
 
 __all__ = ["SymbolicLinearModel", "symbolic_linear_model"]
@@ -81,31 +81,29 @@ def symbolic_linear_model(system: System, op: OperatingPoint, theta: Mapping[str
     for n in theta:
         if n not in system.p_names:
             raise unknown_name("parameter", n, system.p_names)
-    ports = _ports(system)
+    points = injection_points(system)
     injections = tuple(n for n in inputs if n not in system.p_names)
     for n in injections:
-        if n not in ports or not ports[n].many:
-            raise InputError(n, "inputs must be parameters or summing (many=True) input ports")
+        if n not in points:
+            raise InputError(n, "inputs must be parameters, body torques ('<body>.torque') or summing input ports")
     for n in outputs:
         if n not in system.y_names:
             raise unknown_name("output", n, system.y_names)
-    meshes = _meshes(system)
     if stiffness not in ("frozen", "mesh-average"):
         raise InputError("stiffness", f"expected 'frozen' or 'mesh-average', got {stiffness!r}")
-    var = _variant(system, bool(meshes), injections)
+    var = linearization_variant(system, True, injections)
     vs = var.system
     # numeric parts of the point, mapped onto the variant
     xs, zs = op.scaled(system)
-    y_orig = np.asarray(system.output_function(op.t, xs, zs, op.p, op.u)).ravel()
-    u = np.array([op.u[list(op.u_names).index(n)] if n in op.u_names else y_orig[system.y_names.index(var.frozen[n])]
-                  for n in vs.u_names])
+    held = dict(zip(var.frozen, frozen_values(system, op, var.frozen)))
+    u = np.array([op.u[list(op.u_names).index(n)] if n in op.u_names else held[n] for n in vs.u_names])
     p_num = np.concatenate([op.p, np.zeros(len(vs.p_names) - len(op.p))])
     p_parts = [ca.MX(float(v)) for v in p_num]
     th_sym = {n: ca.MX.sym(n) for n in theta}  # fresh symbols; substituted by theta at the end
     for n, e in th_sym.items():
         p_parts[vs.p_names.index(n)] = e
     P = ca.vertcat(*p_parts)
-    r = _jacobian_function(vs)(op.t, xs, zs, P, u)
+    r = jacobian_function(vs)(op.t, xs, zs, P, u)
     fx, fz, fp, fu, gx, gz, gp, gu, hx, hz, hp, hu = r[3:]
     cols = [vs.p_names.index(var.injections.get(n, n)) for n in inputs]
     rows = [vs.y_names.index(n) for n in outputs]
@@ -125,7 +123,7 @@ def symbolic_linear_model(system: System, op: OperatingPoint, theta: Mapping[str
             if cols:
                 D = D - ca.mtimes(hz[rows, :], Kw)
     A, B, C, D = _affine_or_symbolic([A, B, C, D], th_sym, theta)
-    if stiffness == "mesh-average" and meshes:
+    if stiffness == "mesh-average" and any(el.phase_parameter for el in system.elastic_elements):
         th0 = {n: float(op[n]) for n in theta}
         lin = dict(inputs=list(inputs), outputs=list(outputs) if outputs else [], n_average=n_average)
         la = linearize(system, op.with_values(th0), stiffness="mesh-average", **lin)

@@ -1,12 +1,15 @@
 """Command line: ``workbench list``, ``workbench run <problem>`` and registered commands.
 
-``workbench run kinelectric-startup`` simulates the problem with each of its
-gear models (or the one chosen with ``--gear``), and writes into the output
+``workbench run kinelectric-startup`` simulates each case of the problem (its
+gear models, layouts, ...; ``--case`` picks some) and writes into the output
 folder (default ``reports/<problem>/``):
 
-* ``results.h5`` — every channel at the output rate, one HDF5 group per gear,
-* ``summary.json`` — headline figures, one object per gear model,
+* ``results.h5`` — the recorded channels at the output rate, one HDF5 group per case,
+* ``summary.json`` — the problem's headline figures,
 * the figures and a ``README.md`` report.
+
+``--solver``, ``--rtol``, ``--atol`` and ``--step`` reach the problem's run;
+a setting its solver does not take is refused before anything runs.
 """
 
 from __future__ import annotations
@@ -14,17 +17,17 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
-
 from importlib import metadata
+from pathlib import Path
 
 from workbench.errors import InputError, WorkbenchError
 from workbench.problem import available_problems, load_problem
-from workbench.simulate import SOLVERS, SolverOptions
-
 
 COMMAND_GROUP = "workbench.commands"
 """Entry-point group of further CLI commands (``register(subparsers)`` functions)."""
+
+SOLVER_FLAGS = {"rtol": "--rtol", "atol": "--atol", "max_step": "--step"}
+"""Backend setting → the flag that gives it."""
 
 
 def progress_bar(label: str):
@@ -48,29 +51,44 @@ def progress_bar(label: str):
 def cmd_list(args) -> int:
     for name, ep in sorted(available_problems().items()):
         problem = ep.load()()
-        print(f"{name:28s} {problem.description}  [gears: {', '.join(problem.gears)}]")
+        print(f"{name:28s} {problem.description}  [cases: {', '.join(problem.cases)}; solvers: {', '.join(problem.solvers)}]")
     return 0
+
+
+def solver_from_flags(problem, args):
+    """The problem's option set from ``--solver/--rtol/--atol/--step``; a setting that does not apply is an error."""
+    settings = {key: getattr(args, key) for key in SOLVER_FLAGS if getattr(args, key) is not None}
+    try:
+        return problem.solver(args.solver, **settings)
+    except InputError as e:
+        flag = SOLVER_FLAGS.get(e.field, "--solver" if e.field == "solver" else e.field)
+        name = args.solver or problem.solvers[0]
+        if e.field in SOLVER_FLAGS:
+            raise InputError(flag, f"does not apply to solver '{name}' of {problem.name} ("
+                                   f"{', '.join(f for k, f in SOLVER_FLAGS.items() if k != e.field)} or --solver "
+                                   f"{'/'.join(problem.solvers)} may)") from None
+        raise InputError(flag, str(e).split(": ", 1)[-1]) from None
 
 
 def cmd_run(args) -> int:
     problem = load_problem(args.problem)
-    gears = [args.gear] if args.gear else list(problem.gears)
-    for g in gears:
-        if g not in problem.gears:
-            raise InputError("--gear", f"'{g}' is not a gear model of {problem.name}; valid gear models are: {', '.join(problem.gears)}")
+    cases = list(dict.fromkeys(args.case)) if args.case else list(problem.cases)
+    for c in cases:
+        if c not in problem.cases:
+            raise InputError("--case", f"'{c}' is not a case of {problem.name}; valid cases are: {', '.join(problem.cases)}")
+    solver = solver_from_flags(problem, args)
     out = Path(args.out) if args.out else Path("reports") / problem.name
     out.mkdir(parents=True, exist_ok=True)
-    options = SolverOptions(solver=args.solver, rtol=args.rtol, atol=args.atol)
-    runs, summary = {}, {}
+    runs = {}
+    for c in cases:
+        progress = None if args.quiet else progress_bar(f"{problem.name} [{c}]")
+        runs[c] = problem.run(c, t_end=args.t_end, fs=args.fs, solver=solver, progress=progress)
+    summary = problem.summary(runs)
     h5 = out / "results.h5"
     if h5.exists():
         h5.unlink()  # one file per invocation: never mix runs of different invocations
-    for g in gears:
-        progress = None if args.quiet else progress_bar(f"{problem.name} [{g}]")
-        res = problem.run(g, t_end=args.t_end, fs=args.fs, options=options, progress=progress)
-        runs[g] = res
-        summary[g] = problem.summary(res)
-        res.save(h5, group=g)
+    for c, res in runs.items():
+        res.save(h5, group=c.replace("/", "|"))
     files = problem.report(runs, summary, out)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     print(f"wrote {h5}")
@@ -88,11 +106,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("problem", help="problem name (see `workbench list`)")
     r.add_argument("--t-end", type=float, default=None, help="end time in s (default: the problem's)")
     r.add_argument("--fs", type=float, default=None, help="output sampling rate in Hz (default: the problem's)")
-    r.add_argument("--gear", default=None, help="run one gear model only (default: all of the problem's)")
+    r.add_argument("--case", "--gear", dest="case", action="append", default=None,
+                   help="run this case only (repeat; for the kinelectric problems a gear model; default: all)")
     r.add_argument("--out", default=None, help="output folder (default: reports/<problem>/)")
-    r.add_argument("--solver", choices=SOLVERS, default="idas", help="integrator (default idas)")
-    r.add_argument("--rtol", type=float, default=SolverOptions.rtol, help="relative tolerance")
-    r.add_argument("--atol", type=float, default=SolverOptions.atol, help="absolute tolerance (on scaled states)")
+    r.add_argument("--solver", default=None, help="backend (default: the problem's first; `workbench list` shows them)")
+    r.add_argument("--rtol", type=float, default=None, help="relative tolerance (adaptive solvers)")
+    r.add_argument("--atol", type=float, default=None, help="absolute tolerance on scaled states (adaptive solvers)")
+    r.add_argument("--step", dest="max_step", type=float, default=None, help="step in s (fixed-step solver rk4)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=cmd_run)
     # further commands (eigen, tune, ...) register under the entry-point group

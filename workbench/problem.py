@@ -1,7 +1,7 @@
 """What a named problem is, and how the CLI finds problems.
 
-A problem (a drivetrain with its parameter set and a scenario) implements
-:class:`Problem`. Problems register under the entry-point group
+A problem (a drivetrain with its parameter set and one or more scenarios)
+implements :class:`Problem`. Problems register under the entry-point group
 ``workbench.problems`` (see ``pyproject.toml``), so the engine finds them
 without importing the ``problems`` package, and a user's own package can add
 problems the same way.
@@ -9,19 +9,20 @@ problems the same way.
 
 from __future__ import annotations
 
+import dataclasses
 from importlib import metadata
 from pathlib import Path
-from typing import Callable, Protocol
+from typing import Callable, Mapping, Protocol
 
-from workbench.errors import unknown_name
+from workbench.errors import InputError, unknown_name
 from workbench.results import Results
-from workbench.simulate import SolverOptions
+from workbench.solvers import BackendOptions
 
 ENTRY_POINT_GROUP = "workbench.problems"
 
 
 class Problem(Protocol):
-    """A named, runnable drivetrain scenario.
+    """A named, runnable drivetrain study.
 
     Attributes
     ----------
@@ -29,30 +30,56 @@ class Problem(Protocol):
         The CLI name, e.g. ``"kinelectric-startup"``.
     description : str
         One line for ``workbench list``.
-    gears : tuple of str
-        Gear models this problem can run (e.g. ``("ideal",)``); the CLI runs
-        all of them unless ``--gear`` picks one.
+    cases : tuple of str
+        The runs of the study (gear models, layouts, ...); the CLI runs all
+        of them unless ``--case`` picks some.
     t_end : float
         Default end time, s.
     fs : float
         Default output sampling rate, Hz.
+    solvers : tuple of str
+        Backend names ``--solver`` may choose (the first is the default).
     """
 
     name: str
     description: str
-    gears: tuple[str, ...]
+    cases: tuple[str, ...]
     t_end: float
     fs: float
+    solvers: tuple[str, ...]
 
-    def run(self, gear: str, *, t_end: float | None = None, fs: float | None = None,
-            options: SolverOptions | None = None, progress: Callable[[float, float], None] | None = None) -> Results:
-        """Simulate the scenario with one gear model."""
+    def solver(self, name: str | None = None, **settings) -> BackendOptions:
+        """The option set a run uses: backend ``name`` (default the problem's) with ``settings`` applied."""
 
-    def summary(self, results: Results) -> dict:
-        """Headline figures of one run (JSON-serialisable, SI or stated units in the key)."""
+    def run(self, case: str, *, t_end: float | None = None, fs: float | None = None,
+            solver: BackendOptions | None = None, progress: Callable[[float, float], None] | None = None) -> Results:
+        """Simulate one case."""
+
+    def summary(self, runs: dict[str, Results]) -> dict:
+        """Headline figures of the runs (JSON-serialisable, SI or stated units in the key): summary.json."""
 
     def report(self, runs: dict[str, Results], summary: dict, out_dir: Path) -> list[Path]:
         """Write figures and a README for the runs into ``out_dir``; return the files written."""
+
+
+def choose_solver(defaults: Mapping[str, BackendOptions], name: str | None, problem: str, **settings) -> BackendOptions:
+    """One of a problem's option sets (``defaults``, by backend name; the first is the default) with ``settings``.
+
+    Raises
+    ------
+    InputError
+        ``solver`` for a backend the problem does not run; the setting's name
+        for a setting the backend does not take (its settings are listed).
+    """
+    name = next(iter(defaults)) if name is None else name
+    if name not in defaults:
+        raise InputError("solver", f"problem '{problem}' runs with the solvers {', '.join(defaults)}; got '{name}'")
+    base = defaults[name]
+    fields = [f.name for f in dataclasses.fields(base)]
+    for key in settings:
+        if key not in fields:
+            raise InputError(key, f"option '{key}' does not apply to solver '{name}'; its options are: {', '.join(fields)}")
+    return dataclasses.replace(base, **settings) if settings else base
 
 
 def available_problems() -> dict[str, metadata.EntryPoint]:

@@ -1,13 +1,26 @@
-"""Unit conversions at the edges of the workbench.
+"""Units: conversions at the edges of the workbench, and the dimension check of connections.
 
 Inside the code everything is SI (rad, rad/s, N m, A, V, Wb, s). rpm and degrees
 appear only in user inputs, plots and reports, and are converted here and
 nowhere else.
+
+Unit strings are SI symbols joined by spaces (products), ``/`` (one division,
+the rest of the string is the denominator unless parenthesised), ``^n``
+(powers) and parentheses: ``"N m"``, ``"rad/s^2"``, ``"V/(A s)"``,
+``"kg m^2"``, ``"N m s/rad"``; ``"1"`` is dimensionless. :func:`dimension`
+reduces a unit to exponents of kg, m, s, A, K and rad, so that ``"N m"`` and
+``"J"`` or ``"Hz"`` and ``"1/s"`` are the same dimension. The radian is kept as
+a dimension of its own: a signal in rad/s wired to an input in Hz (the 2π
+mistake) is an error, not a silent pass.
 """
 
 from __future__ import annotations
 
 import math
+import re
+from functools import lru_cache
+
+from workbench.errors import InputError
 
 RPM_TO_RAD_S = 2.0 * math.pi / 60.0
 """Multiply a speed in rpm by this to get rad/s."""
@@ -37,3 +50,79 @@ def deg_to_rad(a_deg):
 def rad_to_deg(a_rad):
     """Angle in rad → degrees."""
     return a_rad * RAD_TO_DEG
+
+
+# ----------------------------------------------------------------- dimensions
+BASE = ("kg", "m", "s", "A", "K", "rad")
+"""The base dimensions a unit is reduced to (SI, with the radian kept apart)."""
+
+_SYMBOLS: dict[str, tuple[int, ...]] = {
+    "1": (0, 0, 0, 0, 0, 0), "-": (0, 0, 0, 0, 0, 0),
+    "kg": (1, 0, 0, 0, 0, 0), "m": (0, 1, 0, 0, 0, 0), "s": (0, 0, 1, 0, 0, 0), "A": (0, 0, 0, 1, 0, 0),
+    "K": (0, 0, 0, 0, 1, 0), "rad": (0, 0, 0, 0, 0, 1),
+    "Hz": (0, 0, -1, 0, 0, 0),
+    "N": (1, 1, -2, 0, 0, 0), "J": (1, 2, -2, 0, 0, 0), "W": (1, 2, -3, 0, 0, 0), "Pa": (1, -1, -2, 0, 0, 0),
+    "C": (0, 0, 1, 1, 0, 0), "V": (1, 2, -3, -1, 0, 0), "Ohm": (1, 2, -3, -2, 0, 0),
+    "F": (-1, -2, 4, 2, 0, 0), "H": (1, 2, -2, -2, 0, 0), "Wb": (1, 2, -2, -1, 0, 0), "T": (1, 0, -2, -1, 0, 0),
+}
+_TOKEN = re.compile(r"\s*(\(|\)|/|\^-?\d+|[A-Za-z]+|1|-|²|³)")
+
+
+@lru_cache(maxsize=None)
+def dimension(unit: str) -> tuple[int, ...]:
+    """Exponents of (kg, m, s, A, K, rad) of a unit string.
+
+    Raises
+    ------
+    InputError
+        ``unit`` for a symbol the workbench does not know or a malformed
+        string, naming the known symbols.
+    """
+    if not isinstance(unit, str) or not unit.strip():
+        raise InputError("unit", f"expected a unit string such as 'N m' or '1', got {unit!r}")
+    tokens, pos, text = [], 0, unit.strip()
+    while pos < len(text):
+        m = _TOKEN.match(text, pos)
+        if not m:
+            raise InputError("unit", f"cannot read unit '{unit}' at '{text[pos:]}'; write SI symbols with spaces, / and ^n")
+        tokens.append(m.group(1))
+        pos = m.end()
+        while pos < len(text) and text[pos] == " ":
+            pos += 1
+    value, rest = _product(tokens, 0, unit)
+    if rest != len(tokens):
+        raise InputError("unit", f"cannot read unit '{unit}': unexpected '{tokens[rest]}'")
+    return value
+
+
+def _product(tokens, i, unit):
+    """A product of factors, optionally followed by ``/`` and a denominator product."""
+    total = [0] * len(BASE)
+    sign = 1
+    while i < len(tokens) and tokens[i] != ")":
+        tok = tokens[i]
+        if tok == "/":
+            if sign < 0:
+                raise InputError("unit", f"unit '{unit}' has two '/'; parenthesise the denominator, e.g. 'V/(A s)'")
+            sign, i = -1, i + 1
+            continue
+        if tok == "(":
+            inner, i = _product(tokens, i + 1, unit)
+            if i >= len(tokens) or tokens[i] != ")":
+                raise InputError("unit", f"unit '{unit}' has an unclosed '('")
+            i += 1
+        elif tok in _SYMBOLS:
+            inner, i = _SYMBOLS[tok], i + 1
+        else:
+            raise InputError("unit", f"unknown unit symbol '{tok}' in '{unit}'; known symbols are: {', '.join(_SYMBOLS)}")
+        power = 1
+        if i < len(tokens) and (tokens[i].startswith("^") or tokens[i] in "²³"):
+            power = {"²": 2, "³": 3}.get(tokens[i]) or int(tokens[i][1:])
+            i += 1
+        total = [a + sign * power * b for a, b in zip(total, inner)]
+    return tuple(total), i
+
+
+def same_dimension(a: str, b: str) -> bool:
+    """Whether two unit strings have the same dimension (``"N m"`` and ``"J"`` do)."""
+    return dimension(a) == dimension(b)

@@ -1,7 +1,7 @@
 """Parameter set and start-up scenario of the KinelectricDrive (Franck et al., Energies 2021, 14, 1108).
 
 Published (paper Table 1 and Sec. 5): inertias and masses, tooth numbers,
-ramp, torque limit, load, damping factor. Assumed (not in the paper, DESIGN.md):
+ramp, torque limit, load, damping factor. Assumed (not in the paper):
 the gear geometry (normal module, pressure and helix angle, face width). The
 speed-loop design values are the workbench's own choice, picked to give the
 paper's ≈ 4 % speed overshoot after the ramp; they are marked as such.
@@ -16,12 +16,17 @@ from typing import ClassVar
 from workbench.units import deg_to_rad, rpm_to_rad_s
 
 
+GEAR_MODE_WHEELS = ("sun", "ring")
+"""The central bodies of the KinelectricDrive's gear mode: the PMSM/ring vibrating through the meshes against the
+IM/flywheel/sun (the bodies :meth:`linearize.LinearModel.gear_mode` looks for)."""
+
+
 @dataclass(frozen=True)
 class KinelectricDrive:
     """Mechanical parameters of the KinelectricDrive (SI units).
 
     The inertias and masses are the paper's Table 1; the gear geometry is
-    assumed (DESIGN.md) since the paper gives only the tooth numbers.
+    assumed since the paper gives only the tooth numbers.
     """
 
     J_sun: float = 32.80e-3
@@ -64,13 +69,15 @@ class KinelectricDrive:
     """factor on the ISO 6336 stiffness (1: the ISO prediction for the assumed geometry, not fitted)."""
     stiffness_load_exponent: float = 0.25
     """exponent a of the low-load law (w / 100 N/mm)^a of the stiffness tables (ISO 6336: 0.25, not fitted)."""
+    backlash: float = 50e-6
+    """backlash along the normal line of action, m (assumed)."""
     stiffness_keying: str = "own-load"
     """load the stiffness tables are keyed by: "own-load" (each mesh's own elastic force, physical),
     "im-torque" (the IM torque through 1/(N r_b,sun cos beta_b), the paper's likely keying) or "pmsm-torque"
     (problems/kinelectric/stiffness.py)."""
 
     CALIBRATIONS: ClassVar[dict] = {
-        # Fitted by problems.kinelectric.eigen.calibrate() (CasADi/IPOPT, reduced closed-form gear mode,
+        # Fitted by problems.kinelectric.calibration.calibrate() (CasADi/IPOPT, reduced closed-form gear mode,
         # mesh-average linearisation of the dynamic start-up at fs = 2 kHz); see reports/kinelectric-eigen/.
         "own-load": {"stiffness_keying": "own-load", "stiffness_scale": 0.27772, "stiffness_load_exponent": 0.25},
         "im-torque": {"stiffness_keying": "im-torque", "stiffness_scale": 0.47685, "stiffness_load_exponent": 0.46820},
@@ -87,8 +94,6 @@ class KinelectricDrive:
 
             raise InputError("keying", f"no calibrated set for '{keying}'; calibrated sets are: {', '.join(cls.CALIBRATIONS)}")
         return replace(cls(), **cls.CALIBRATIONS[keying], **overrides)
-    backlash: float = 50e-6
-    """backlash along the normal line of action, m (assumed)."""
 
 
 @dataclass(frozen=True)

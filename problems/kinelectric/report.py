@@ -11,6 +11,9 @@ from workbench.plots.mesh import plot_mesh_stiffness
 from workbench.plots.timeseries import figure, plot_channels, save_figure
 from workbench.results import Results
 
+from problems.kinelectric.spectra import campbell_figure, f0_track, spectrogram_figures
+from problems.kinelectric.stiffness import stiffness_tables
+
 PAPER = {
     "sun_speed_rpm_at_end": (12000.0, "Sec. 5, Fig. 9a: 12,000 rpm at t = 7 s"),
     "ring_speed_rpm_at_end": (-2400.0, "Sec. 5: n_PMSM = n_IM / i12 = -2400 rpm"),
@@ -52,8 +55,6 @@ def write_startup_report(problem, runs: dict[str, Results], summary: dict, out_d
     crossings, track = {}, None
     if "dynamic" in runs:
         written += _gear_figures(problem, runs, out_dir)
-        from problems.kinelectric.spectra import campbell_figure, f0_track, spectrogram_figures
-
         res = runs["dynamic"]
         track = f0_track(problem.system("dynamic"), res) if res.t[-1] >= 0.4 else None
         written += spectrogram_figures(res, track, out_dir)
@@ -69,8 +70,6 @@ def write_startup_report(problem, runs: dict[str, Results], summary: dict, out_d
 
 def _gear_figures(problem, runs, out_dir: Path) -> list[Path]:
     """The stiffness maps (cf. paper Fig. 8) and the carrier torque of both gear models."""
-    from problems.kinelectric.startup import stiffness_tables
-
     written = []
     for name, table in zip(("sun-planet", "planet-ring"), stiffness_tables(problem.drive)):
         fig, _ = plot_mesh_stiffness(table, loads=[5.0, 20.0, 75.0, 200.0, 500.0],
@@ -193,14 +192,14 @@ def _readme(problem, runs: dict[str, Results], summary: dict, track=None, crossi
             lines += [f"- order {k}: " + (", ".join(f"{v} s" for v in vs) if vs else "no crossing") for k, vs in crossings.items()]
         lines += [
             "",
-            "What this says about the paper's ambiguities (DESIGN.md): the paper attributes its distinct resonance at "
+            "What this says about the paper's ambiguities: the paper attributes its distinct resonance at "
             "t = 1.1 s to the mesh fundamental (order 95) crossing f0. For an ideal 2300 rpm/s ramp, order 95 crosses "
             "468-559 Hz at 0.64-0.77 s and order 60 (the PMSM's cogging/ripple) near 1.1 s; in this run the IM's speed "
             "lags the ramp early on, so the crossings come at the times listed above, and the largest carrier-torque "
             f"oscillation (resonance_time_s = {summary.get('dynamic', {}).get('resonance_time_s', float('nan')):.3g} s) "
             "sits at the order-95 crossing, not at order 60's: the mesh order excites the gear mode far more than the "
             "0.5 % cogging. The orders 95/190 in the carrier torque need in-phase planets: with the geometric "
-            "(sequential) phasing of 19/95 teeth and 3 planets they cancel in the net torque (tests/test_dynamic_gear.py). "
+            "(sequential) phasing of 19/95 teeth and 3 planets they cancel in the net torque (tests/workbench/test_dynamic_gear.py). "
             "With the stiffness keyed by each mesh's own load (this run), f0 hardly changes between t = 0.2 s and 2 s, "
             "because the flywheel makes the meshes carry about the PMSM torque at both times; the paper's 468 -> 559 Hz "
             "rise needs the table keyed by a machine torque (reports/kinelectric-eigen/).",

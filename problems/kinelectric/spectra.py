@@ -18,6 +18,8 @@ from workbench.plots.spectra import plot_campbell, plot_spectrogram
 from workbench.plots.timeseries import save_figure
 from workbench.results import Results
 
+from problems.kinelectric.parameters import GEAR_MODE_WHEELS as WHEELS
+
 PMSM_ORDERS = (60, 120, 180, 240)
 """Cogging / ripple orders of the PMSM torque (paper Fig. 11a)."""
 CARRIER_ORDERS = (60, 95, 120, 190)
@@ -30,7 +32,7 @@ def f0_track(system, res: Results, times=None) -> dict:
 
     if times is None:
         times = np.linspace(0.2, res.t[-1], 12)
-    return eigenfrequency_track(system, res, times, stiffness="mesh-average")
+    return eigenfrequency_track(system, res, times, WHEELS, stiffness="mesh-average")
 
 
 def spectrogram_figures(res: Results, track: dict | None, out_dir: Path, *, f_max: float = 2000.0) -> list[Path]:

@@ -2,17 +2,23 @@
 
 Bodies (one positive sense of rotation about the gear axis):
 
-* ``sun``     IM rotor + flywheel + sun (Inertia)
-* ``ring``    PMSM rotor + ring (Inertia)
-* ``carrier`` carrier + output shaft, held by a motion target (speed 0)
-* ``planet1`` … ``planet3`` each its own body
+* ``sun``      IM rotor + flywheel + sun (Inertia)
+* ``ring``     PMSM rotor + ring (Inertia)
+* ``carrier``  carrier + output shaft, held by a motion target (speed 0)
+* ``gear.planet1`` … ``gear.planet3``, each its own body (of the gear)
 
-Drives (torque sources until the machine models replace them — a swap of the
-``im`` and ``pmsm`` blocks, the signal names stay):
+The gear (``gear``) is the ideal constraint or the dynamic composite of
+meshes; the drives are the IM (``im``, field-oriented speed control) on the
+sun and the PMSM (``pmsm``, torque control) on the ring, both digital at
+16 kHz, or (``drives="torque-sources"``) ideal torque sources with a
+continuous speed PI. Swapping the gear or the drives changes blocks, not
+the signal names of the bodies.
 
-* ``speed_ref`` → ``im_speed_ctrl`` (PI, torque limit, anti-windup) → ``im``
-  (ideal torque actuator) → sun
-* ``pmsm`` torque ramp to 10 Nm in 0.2 s → ring
+Derived at run time: the IM speed PI's gains follow the inertias they were
+designed for (``kp = 2 ζ ω_n J_eq``, ``ki = ω_n² J_eq``, J_eq the gear train's
+inertia referred to the sun), so overriding ``sun.J`` keeps the speed loop at
+its design point; the mesh damping's reference masses follow the bodies'
+inertias the same way (:class:`~workbench.components.mesh.GearMesh`).
 """
 
 from __future__ import annotations
@@ -25,31 +31,35 @@ from typing import Callable
 
 import numpy as np
 
-from workbench.components.gear_geometry import planetary_pairs
 from workbench.components.mechanics import Inertia, MotionTarget, TorqueActuator, TorqueRamp
 from workbench.components.planetary import DynamicPlanetaryGear, IdealPlanetaryGear, planet_names, stationary_ratio
-from workbench.maps.mesh_stiffness import generate_mesh_stiffness
 from workbench.control.pi import SpeedPI
 from workbench.control.references import SpeedRamp
 from workbench.errors import InputError
+from workbench.problem import choose_solver
 from workbench.results import Results
-from workbench.fixed_step import FixedStepOptions
-from workbench.sampled import simulate_sampled
-from workbench.simulate import SolverOptions, simulate
+from workbench.solvers import CVODES, IDAS, RK4, BackendOptions, Sampled, simulate
 from workbench.system import System
 from workbench.units import rad_s_to_rpm
 
-from problems.kinelectric.drives import DIGITAL, DriveSettings, drive_blocks
+from problems.kinelectric.drives import DriveSettings, drive_blocks
+from problems.kinelectric.metrics import carrier_oscillation, torque_ripple_pct
 from problems.kinelectric.parameters import KinelectricDrive, StartupScenario
+from problems.kinelectric.report import write_startup_report
+from problems.kinelectric.stiffness import check_keying, gear_pairs, key_gain, stiffness_tables
 
 GEARS = ("ideal", "dynamic")
 DRIVES = ("machines", "torque-sources")
 RECORDED_CHANNELS = (
-    "*.speed", "sun.torque", "ring.torque", "im.torque", "pmsm.torque", "carrier.*", "im.flux", "im.current",
-    "im_ctrl.torque_ref", "im_ctrl.flux_ref", "pmsm.current", "pmsm_ref.torque", "*_hold_u_*.value",
-    "mesh.*.force", "mesh.*.stiffness", "mesh.*.load", "mesh.*.mesh_phase", "bearing.*.force", "gear.*_torque",
+    "*.speed", "im.torque", "pmsm.torque", "carrier.*", "im.flux", "im.current",
+    "im.torque_ref", "im.flux_ref", "pmsm.current", "pmsm_ref.torque", "*.hold_u_*.value",
+    "gear.*.force", "gear.*.stiffness", "gear.*.load", "gear.*.mesh_phase", "gear.*_torque",
 )
-"""What runs with machines record at 80 kHz besides the states (shell patterns; a leaner set runs faster)."""
+"""What runs with machines record besides the states (shell patterns; a leaner set runs faster)."""
+
+RK4_STEP = 12.5e-6
+"""s: RK4 step of the runs with machines. It keeps the 5-10 kHz planet modes well inside RK4's stability
+limit (h w < 2.8) and the carrier torque within 1e-5 (RMS) of an rtol 1e-9 IDAS run (tests/benchmarks)."""
 
 
 def sun_referred_inertia(drive: KinelectricDrive) -> float:
@@ -60,63 +70,47 @@ def sun_referred_inertia(drive: KinelectricDrive) -> float:
     return drive.J_sun + drive.J_ring * (drive.z_sun / drive.z_ring) ** 2 + drive.n_planets * drive.J_planet * (drive.z_sun / drive.z_planet) ** 2
 
 
-def speed_pi_gains(J: float, omega_n: float, zeta: float) -> tuple[float, float]:
+def speed_pi_gains(J, omega_n: float, zeta: float):
     """PI gains that place the speed loop J s² + kp s + ki at (ω_n, ζ).
 
-    kp = 2 ζ ω_n J (N m s/rad), ki = ω_n² J (N m/rad).
+    kp = 2 ζ ω_n J (N m s/rad), ki = ω_n² J (N m/rad); ``J`` a number or a CasADi expression.
     """
     if not (omega_n > 0 and zeta > 0):
         raise InputError("speed_loop", f"omega_n and zeta must be > 0, got {omega_n!r}, {zeta!r}")
     return 2.0 * zeta * omega_n * J, omega_n**2 * J
 
 
-def gear_pairs(drive: KinelectricDrive):
-    """Sun–planet and planet–ring geometry of the KinelectricDrive (assumed module, angles, width)."""
-    return planetary_pairs(drive.z_sun, drive.z_planet, drive.z_ring, drive.m_n, drive.alpha_n, drive.beta, drive.face_width)
-
-
-def stiffness_tables(drive: KinelectricDrive):
-    """ISO 6336 mesh-stiffness tables (sun–planet, planet–ring) over mesh phase and normal force.
-
-    Synthetic: the paper's table (its Fig. 8) is not published; these come
-    from the assumed geometry by ISO 6336-1 method B with the contact-line
-    shape and the low-load law (:mod:`workbench.maps.mesh_stiffness`), its
-    exponent ``drive.stiffness_load_exponent`` (ISO 0.25; calibrated sets
-    differ, :mod:`problems.kinelectric.stiffness`). ``drive.stiffness_scale``
-    is applied in the mesh elements, not here.
-    """
-    from problems.kinelectric.stiffness import mesh_stiffness_table
-
-    sp, rp = gear_pairs(drive)
-    return tuple(mesh_stiffness_table(pair, drive.stiffness_loads, drive.stiffness_angle_points, drive.stiffness_load_exponent)
-                 for pair in (sp, rp))
+PLANET_SCALES = {"planet_angle_scale": 500.0, "planet_speed_scale": 600.0}
+"""Nominal planet angle (rad) and speed (rad/s) for the solver's error control."""
 
 
 def build_gear(drive: KinelectricDrive, gear: str, energy_outputs: bool = True):
-    """The gear model: ``"ideal"`` (rigid constraint) or ``"dynamic"`` (a mesh element per tooth mesh).
+    """The gear ``"gear"``: ``"ideal"`` (rigid constraint) or ``"dynamic"`` (a mesh element per tooth mesh).
 
     ``energy_outputs``: the meshes' elastic-energy and parametric-power
-    outputs (costly; the start-up leaves them out).
-
-    Both have ``.blocks`` and ``.connect(bodies)``; swapping them is the only
-    difference between the two start-up systems. The dynamic gear's tables are
-    keyed as ``drive.stiffness_keying`` says: by each mesh's own force, or by a
-    machine torque through a gain (``mesh.load_key`` block,
-    :func:`problems.kinelectric.stiffness.key_gain`).
+    outputs (costly; the start-up leaves them out). The dynamic gear's tables
+    are keyed as ``drive.stiffness_keying`` says: by each mesh's own force, or
+    by a machine torque through a gain (the gear's input ``load_key_signal``).
     """
-    from problems.kinelectric.stiffness import check_keying, key_gain
-
     if gear == "ideal":
-        return IdealPlanetaryGear("gear", drive.z_sun, drive.z_planet, drive.z_ring, drive.n_planets,
-                                  m_n=drive.m_n, beta=drive.beta, m_planet=drive.m_planet)
+        return IdealPlanetaryGear("gear", drive.z_sun, drive.z_planet, drive.z_ring, drive.n_planets, m_n=drive.m_n,
+                                  beta=drive.beta, J_planet=drive.J_planet, m_planet=drive.m_planet, **PLANET_SCALES)
     check_keying(drive.stiffness_keying)
     sp, rp = gear_pairs(drive)
     table_sp, table_rp = stiffness_tables(drive)
-    return DynamicPlanetaryGear(sp, rp, drive.n_planets, table_sp, table_rp, J_sun=drive.J_sun, J_ring=drive.J_ring,
-                                J_planet=drive.J_planet, m_planet=drive.m_planet, phasing=drive.mesh_phasing,
-                                load_signal=key_gain(drive.stiffness_keying, sp, rp, drive.n_planets),
-                                D=drive.damping_factor, scale=drive.stiffness_scale, backlash=drive.backlash,
-                                energy_outputs=energy_outputs)
+    key = key_gain(drive.stiffness_keying, sp, rp, drive.n_planets)
+    return DynamicPlanetaryGear("gear", sp, rp, drive.n_planets, table_sp, table_rp, J_planet=drive.J_planet,
+                                m_planet=drive.m_planet, phasing=drive.mesh_phasing,
+                                load_key_gain=None if key is None else key[1], D=drive.damping_factor,
+                                scale=drive.stiffness_scale, backlash=drive.backlash, energy_outputs=energy_outputs,
+                                **PLANET_SCALES)
+
+
+def planet_inertia_names(drive: KinelectricDrive, gear: str) -> list[str]:
+    """The parameters holding the planets' inertia in the gear's system."""
+    if gear == "ideal":
+        return ["gear.J_planet"] * drive.n_planets
+    return [f"gear.{p}.J" for p in planet_names(drive.n_planets)]
 
 
 def build_startup_system(drive: KinelectricDrive = KinelectricDrive(), scenario: StartupScenario = StartupScenario(),
@@ -132,8 +126,8 @@ def build_startup_system(drive: KinelectricDrive = KinelectricDrive(), scenario:
         Gear model, one of :data:`GEARS`.
     drives : str
         ``"machines"``: IM with FOC and PMSM with torque control, digital
-        controllers (run with :func:`~workbench.sampled.simulate_sampled`);
-        ``"torque-sources"``: ideal torque actuators with a continuous speed PI.
+        controllers (run with the sampled backend); ``"torque-sources"``:
+        ideal torque actuators with a continuous speed PI.
     settings : DriveSettings
         Drive and control settings (machines only).
     """
@@ -141,20 +135,20 @@ def build_startup_system(drive: KinelectricDrive = KinelectricDrive(), scenario:
         raise InputError("gear", f"unknown gear model '{gear}'; valid gear models are: {', '.join(GEARS)}")
     if drives not in DRIVES:
         raise InputError("drives", f"unknown drives '{drives}'; valid drives are: {', '.join(DRIVES)}")
-    planets = planet_names(drive.n_planets)
     kp, ki = speed_pi_gains(sun_referred_inertia(drive), scenario.speed_loop_omega_n, scenario.speed_loop_zeta)
-    bodies = [
+    gear_model = build_gear(drive, gear, energy_outputs=False)
+    blocks = [
         Inertia("sun", drive.J_sun),
         Inertia("ring", drive.J_ring, angle_scale=200.0, speed_scale=250.0),
         MotionTarget("carrier", drive.J_carrier, speed=scenario.carrier_speed),
-        *[Inertia(p, drive.J_planet, angle_scale=500.0, speed_scale=600.0) for p in planets],
+        gear_model,
     ]
-    gear_model = build_gear(drive, gear, energy_outputs=False)
-    blocks = bodies + gear_model.blocks
-    connections = gear_model.connect({b.name: b for b in bodies})
+    connections = [("sun.flange", "gear.sun"), ("ring.flange", "gear.ring"), ("carrier.flange", "gear.carrier")]
     if drives == "machines":
         drive_b, drive_c = drive_blocks(scenario, settings, kp, ki)
-        blocks, connections = blocks + drive_b, connections + drive_c
+        blocks += drive_b
+        connections += drive_c + [("im.shaft", "sun.flange"), ("pmsm.shaft", "ring.flange")]
+        pi = "im.control"
     else:
         blocks += [
             SpeedRamp("speed_ref", scenario.ramp_slope, scenario.target_speed),
@@ -166,11 +160,26 @@ def build_startup_system(drive: KinelectricDrive = KinelectricDrive(), scenario:
             ("speed_ref.speed", "im_speed_ctrl.reference"),
             ("sun.speed", "im_speed_ctrl.speed"),
             ("im_speed_ctrl.torque", "im.torque_ref"),
-            ("sun.speed", "im.speed"),
-            ("im.torque", "sun.torque"),
-            ("pmsm.torque", "ring.torque"),
+            ("im.flange", "sun.flange"),
+            ("pmsm.flange", "ring.flange"),
         ]
-    return System(blocks, connections, name=f"kinelectric-startup/{gear}/{drives}")
+        pi = "im_speed_ctrl"
+    key = key_gain(drive.stiffness_keying, *gear_pairs(drive), drive.n_planets) if gear == "dynamic" else None
+    if key is not None:
+        connections.append((key[0], "gear.load_key_signal"))
+    # the speed PI follows the inertias it was designed for (module docstring)
+    planets = planet_inertia_names(drive, gear)
+    c_ring, c_planet = (drive.z_sun / drive.z_ring) ** 2, (drive.z_sun / drive.z_planet) ** 2
+    omega_n, zeta = scenario.speed_loop_omega_n, scenario.speed_loop_zeta
+
+    def J_eq(P):  # as sun_referred_inertia, of the parameters
+        planet_sum = drive.n_planets * P[planets[0]] if gear == "ideal" else sum(P[q] for q in planets[1:]) + P[planets[0]]
+        return P["sun.J"] + P["ring.J"] * c_ring + planet_sum * c_planet
+
+    kp_name, ki_name = (f"{pi}.speed_kp", f"{pi}.speed_ki") if drives == "machines" else (f"{pi}.kp", f"{pi}.ki")
+    derived = {kp_name: lambda P: speed_pi_gains(J_eq(P), omega_n, zeta)[0],
+               ki_name: lambda P: speed_pi_gains(J_eq(P), omega_n, zeta)[1]}
+    return System(blocks, connections, derived=derived, name=f"kinelectric-startup/{gear}/{drives}")
 
 
 @dataclass
@@ -183,13 +192,12 @@ class StartupProblem:
     name: str = "kinelectric-startup"
     description: str = ("KinelectricDrive start-up: IM (FOC, 16 kHz digital control) ramps 2300 rpm/s to 12,000 rpm, "
                         "PMSM (torque control) loads 10 Nm, carrier held (Franck et al. 2021)")
-    gears: tuple[str, ...] = GEARS
+    cases: tuple[str, ...] = GEARS
     drives: str = "machines"
     settings: DriveSettings = field(default_factory=DriveSettings)
-    fixed: FixedStepOptions = field(default_factory=FixedStepOptions)
-    """Fixed-step settings of the sampled runs with machines (h <= 12.5 us; see tests/benchmarks)."""
     channels: tuple[str, ...] | None = RECORDED_CHANNELS
     """Outputs recorded in runs with machines (states always; None: all)."""
+    _systems: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
     def t_end(self) -> float:
@@ -199,11 +207,26 @@ class StartupProblem:
     def fs(self) -> float:
         return self.scenario.fs
 
+    @property
+    def solvers(self) -> tuple[str, ...]:
+        return ("rk4", "cvodes", "idas") if self.drives == "machines" else ("idas", "cvodes", "rk4")
+
+    def solver(self, name: str | None = None, **settings) -> BackendOptions:
+        """The run's option set. With machines: the sampled backend at the control rate, its inner
+        integrator ``name`` (``"rk4"``, h = :data:`RK4_STEP`, or the adaptive reference ``"cvodes"``/``"idas"``)
+        with ``settings``; with torque sources the continuous backend ``name`` (default IDAS)."""
+        defaults = {"rk4": RK4(max_step=RK4_STEP), "cvodes": CVODES(), "idas": IDAS()}
+        if self.drives != "machines":
+            return choose_solver({k: defaults[k] for k in self.solvers}, name, self.name, **settings)
+        inner = choose_solver(defaults, name, self.name, **settings)
+        return Sampled(rate=self.settings.control_rate, inner=inner)
+
     def system(self, gear: str = "dynamic") -> System:
-        cache = self.__dict__.setdefault("_systems", {})
-        if gear not in cache:
-            cache[gear] = build_startup_system(self.drive, self.scenario, gear, self.drives, self.settings)
-        return cache[gear]
+        """The start-up system with this gear model (built once per set of settings)."""
+        key = (gear, self.drive, self.scenario, self.drives, self.settings)
+        if key not in self._systems:
+            self._systems[key] = build_startup_system(self.drive, self.scenario, gear, self.drives, self.settings)
+        return self._systems[key]
 
     def recorded_channels(self, gear: str = "dynamic") -> list[str] | None:
         """The patterns of :attr:`channels` that this gear model's system has (None: record all)."""
@@ -212,28 +235,24 @@ class StartupProblem:
         names = self.system(gear).y_names
         return [c for c in self.channels if fnmatch.filter(names, c)]
 
-    def run(self, gear: str = "dynamic", *, t_end: float | None = None, fs: float | None = None,
-            options: SolverOptions | None = None, method: str | None = None, fixed: FixedStepOptions | None = None,
+    def run(self, case: str = "dynamic", *, t_end: float | None = None, fs: float | None = None,
+            solver: BackendOptions | None = None, params: dict | None = None,
             progress: Callable[[float, float], None] | None = None) -> Results:
-        """Simulate the start-up with one gear model (default 7 s at 80 kHz).
-
-        With machines the digital controllers run sampled
-        (:func:`~workbench.sampled.simulate_sampled`; ``method`` "rk4"
-        (default) or "reference"); with torque sources the system is
-        continuous and runs with IDAS (:func:`~workbench.simulate.simulate`,
-        ``options``).
-        """
+        """Simulate the start-up with one gear model (default 7 s at 80 kHz), ``solver`` as :meth:`solver` gives."""
+        if case not in GEARS:
+            raise InputError("case", f"unknown case '{case}' of {self.name}; valid cases are: {', '.join(GEARS)}")
         t_end = self.t_end if t_end is None else t_end
         fs = self.fs if fs is None else fs
-        meta = {"problem": self.name, "gear": gear, "drives": self.drives}
-        if self.drives == "machines":
-            system = self.system(gear)
-            return simulate_sampled(system, t_end, fs, digital=DIGITAL, control_rate=self.settings.control_rate,
-                                    method=method or "rk4", fixed=fixed or self.fixed, options=options,
-                                    channels=self.recorded_channels(gear), progress=progress, meta=meta)
-        return simulate(self.system(gear), t_end, fs, options=options, progress=progress, meta=meta)
+        meta = {"problem": self.name, "gear": case, "drives": self.drives}
+        channels = self.recorded_channels(case) if self.drives == "machines" else None
+        return simulate(self.system(case), t_end, fs, solver=solver or self.solver(), params=params,
+                        channels=channels, progress=progress, meta=meta)
 
-    def summary(self, res: Results) -> dict:
+    def summary(self, runs: dict[str, Results]) -> dict:
+        """Headline figures per gear model (summary.json)."""
+        return {case: self.run_summary(res) for case, res in runs.items()}
+
+    def run_summary(self, res: Results) -> dict:
         """Headline figures of a run (keys carry their units)."""
         t = res.t
         last = t >= t[-1] - 1.0
@@ -263,10 +282,10 @@ class StartupProblem:
         out |= carrier_oscillation(res)
         for key, ch in (("pmsm_torque_ripple_pct", "pmsm.torque"), ("carrier_torque_ripple_pct", "carrier.torque")):
             out[key] = torque_ripple_pct(res.t[last], res[ch][last])
-        meshes = sorted({c.rsplit(".", 1)[0] for c in res.channels if c.startswith("mesh.") and c.endswith(".force")})
+        meshes = sorted({c.rsplit(".", 1)[0] for c in res.channels if fnmatch.fnmatch(c, "gear.[sr]p*.force")})
         if meshes:  # dynamic gear
             carrier = res["carrier.torque"][last]
-            sp = [m for m in meshes if m.startswith("mesh.sp")]
+            sp = [m for m in meshes if m.startswith("gear.sp")]
             mean_sp = np.array([np.mean(res[f"{m}.force"][last]) for m in sp])
             clamping = res.meta.get("table_clamping", {})
             out |= {
@@ -278,56 +297,7 @@ class StartupProblem:
         return out
 
     def report(self, runs: dict[str, Results], summary: dict, out_dir: Path) -> list[Path]:
-        from problems.kinelectric.report import write_startup_report
-
         return write_startup_report(self, runs, summary, out_dir)
-
-
-def torque_ripple_pct(t, x, trend_s: float = 0.01) -> float:
-    """Torque ripple, %: half the peak-to-peak of ``x`` about its 10 ms running mean, relative to its mean.
-
-    The running mean takes out the slow changes of the operating point (the
-    speed loop settling after the ramp), which are not ripple; the cogging and
-    mesh orders (kHz at 2400 rpm) stay in.
-    """
-    fs = (len(t) - 1) / (t[-1] - t[0])
-    n = max(1, int(round(trend_s * fs)))
-    if len(x) < 3 * n or not np.mean(x):
-        return math.nan
-    trend = np.convolve(x, np.ones(n) / n, mode="same")
-    r = (x - trend)[n:-n]
-    return float(100.0 * 0.5 * np.ptp(r) / abs(np.mean(x)))
-
-
-def carrier_oscillation(res: Results, window_s: float = 0.02, n_orders: int = 4) -> dict:
-    """Largest carrier-torque oscillation and the strongest orders of the carrier torque.
-
-    ``carrier_torque_Nm_p2p_max``: the largest peak-to-peak of the carrier
-    torque in any ``window_s`` window (after 0.25 s, once the load has
-    settled); ``resonance_time_s``: the centre of that window;
-    ``dominant_orders_carrier``: the ``n_orders`` strongest orders of the
-    carrier torque with respect to the PMSM (ring) speed, from computed
-    order tracking over the run (order 0 and slow orders < 5 left out).
-    """
-    from workbench.errors import InputError
-    from workbench.signals import dominant_orders
-
-    t, x = res.t, res["carrier.torque"]
-    n = max(2, int(round(window_s * res.fs)))
-    start = int(np.searchsorted(t, 0.25))
-    if len(t) - start < 2 * n:
-        return {}
-    w = np.lib.stride_tricks.sliding_window_view(x[start:], n)[::max(1, n // 4)]
-    p2p = np.ptp(w, axis=1)
-    k = int(np.argmax(p2p))
-    out = {"carrier_torque_Nm_p2p_max": float(p2p[k]),
-           "resonance_time_s": float(t[start + k * max(1, n // 4) + n // 2])}
-    try:
-        orders, _ = dominant_orders(t, x - np.mean(x), res["ring.angle"], n=n_orders, min_order=5.0)
-        out["dominant_orders_carrier"] = [float(round(o, 1)) for o in orders]
-    except InputError:
-        pass
-    return out
 
 
 def startup_problem() -> StartupProblem:

@@ -4,18 +4,14 @@ The paper's stiffness table (its Fig. 8) is not published. The workbench
 generates it from the assumed geometry by ISO 6336-1 method B
 (:func:`workbench.maps.mesh_stiffness.generate_mesh_stiffness`)::
 
-    c(φ, F) = c_γα b · shape(φ) · f_low(F),   f_low = (w / w_ref)^0.25 for w < w_ref = 100 N/mm, else 1
-
-with the line load ``w = F cos α_n cos β / b`` (``F`` the normal load per
-mesh, ``w`` floored at 1 N/mm). The calibration (:mod:`problems.kinelectric.eigen`)
-frees two numbers of this law::
-
     c(φ, F) = scale · c_γα b · shape(φ) · f_low(F; a),   f_low(F; a) = (max(w, w_floor) / w_ref)^a  (w < w_ref), 1 above
 
+with the line load ``w = F cos α_n cos β / b`` (``F`` the normal load per
+mesh, ``w`` floored at 1 N/mm, ``w_ref`` = 100 N/mm). The calibration
+(:mod:`problems.kinelectric.calibration`) frees two numbers of this law:
 ``scale`` (``KinelectricDrive.stiffness_scale``, a factor on the whole table,
 applied in the mesh element) and the low-load exponent ``a``
-(``KinelectricDrive.stiffness_load_exponent``; ISO: 0.25). ``a = 0.25`` gives
-the ISO table exactly.
+(``KinelectricDrive.stiffness_load_exponent``; ISO: 0.25).
 
 Keying (``KinelectricDrive.stiffness_keying``), i.e. which load ``F`` the
 table is read at:
@@ -23,7 +19,7 @@ table is read at:
 * ``"own-load"`` — each mesh's own elastic force (physical; default);
 * ``"im-torque"`` — the IM torque through the gain ``1 / (N r_b,sun cos β_b)``:
   the normal force each sun–planet mesh would carry if all of the IM torque
-  went through the gear (the paper's likely keying; DESIGN.md);
+  went through the gear (the paper's likely keying);
 * ``"pmsm-torque"`` — the PMSM torque through ``1 / (N r_b,ring cos β_b)``.
 """
 
@@ -33,16 +29,15 @@ import math
 
 import numpy as np
 
+from workbench.components.gear_geometry import planetary_pairs
 from workbench.errors import InputError
 from workbench.maps.mesh_stiffness import (
-    REFERENCE_LINE_LOAD,
+    ISO_LOAD_EXPONENT,
     MeshStiffnessTable,
     generate_mesh_stiffness,
+    low_load_factor,
     tangential_load,
 )
-
-ISO_LOAD_EXPONENT = 0.25
-"""ISO 6336-1's low-load exponent."""
 
 LINE_LOAD_FLOOR = 1.0e3
 """Smallest line load of the low-load law, N/m (1 N/mm; the workbench's floor, as in the ISO generator)."""
@@ -60,51 +55,24 @@ def check_keying(keying: str) -> str:
     return keying
 
 
-def check_exponent(a) -> float:
-    try:
-        a = float(a)
-    except (TypeError, ValueError):
-        raise InputError("stiffness_load_exponent", f"expected a number in [0, 1), got {a!r}") from None
-    if not (0.0 <= a < 1.0):
-        raise InputError("stiffness_load_exponent", f"expected a number in [0, 1) (ISO: 0.25), got {a!r}")
-    return a
-
-
 def line_load(loads_N, pair) -> np.ndarray:
     """Line load ``w = F cos α_n cos β / b`` (N/m) of a normal load per mesh ``F`` (N)."""
     return tangential_load(loads_N, pair) / pair.b
 
 
-def low_load_factor(loads_N, pair, exponent: float = ISO_LOAD_EXPONENT) -> np.ndarray:
-    """``f_low(F; a) = min(1, (max(w, w_floor) / 100 N/mm)^a)`` at normal loads ``F`` (N) (numpy)."""
-    w = np.maximum(line_load(loads_N, pair), LINE_LOAD_FLOOR)
-    return np.minimum(1.0, (w / REFERENCE_LINE_LOAD) ** float(exponent))
-
-
-def low_load_factor_symbolic(load_N: float, pair, exponent):
-    """``f_low`` at one numeric load with a symbolic (CasADi) or numeric exponent (smooth in the exponent)."""
-    w = max(float(line_load(load_N, pair)), LINE_LOAD_FLOOR)
-    if w >= REFERENCE_LINE_LOAD:
-        return 1.0 + 0.0 * exponent
-    return (w / REFERENCE_LINE_LOAD) ** exponent
+def load_factor(load_N: float, pair, exponent):
+    """``f_low(F; a)`` at one normal load ``F`` (N); ``exponent`` numeric or a CasADi symbol."""
+    return low_load_factor(float(line_load(load_N, pair)), LINE_LOAD_FLOOR, exponent)
 
 
 def mesh_stiffness_table(pair, loads_N, n_angle: int, exponent: float = ISO_LOAD_EXPONENT) -> MeshStiffnessTable:
-    """The table ``c_γα b shape(φ) f_low(F; a)`` (N/m) over mesh phase and normal load (scale not applied).
-
-    ``exponent = 0.25`` returns the ISO generator's table itself.
-    """
-    a = check_exponent(exponent)
-    iso = generate_mesh_stiffness(pair, loads_N, n_angle=n_angle)
-    if a == ISO_LOAD_EXPONENT:
-        return iso
-    ratio = low_load_factor(iso.load, pair, a) / low_load_factor(iso.load, pair, ISO_LOAD_EXPONENT)
-    return MeshStiffnessTable(iso.angle, iso.load, iso.values * ratio[None, :])
+    """The table ``c_γα b shape(φ) f_low(F; a)`` (N/m) over mesh phase and normal load (scale not applied)."""
+    return generate_mesh_stiffness(pair, loads_N, n_angle=n_angle, line_load_floor=LINE_LOAD_FLOOR, load_exponent=exponent)
 
 
 def full_load_shape(table: MeshStiffnessTable, pair, exponent: float = ISO_LOAD_EXPONENT):
     """``c_full(φ)`` (N/m): the table's first column divided by its low-load factor (the law is separable)."""
-    return table.values[:, 0] / low_load_factor(table.load[:1], pair, exponent)[0]
+    return table.values[:, 0] / load_factor(table.load[0], pair, exponent)
 
 
 def key_gain(keying: str, pair_sp, pair_rp, n_planets: int) -> tuple[str, float] | None:
@@ -115,3 +83,22 @@ def key_gain(keying: str, pair_sp, pair_rp, n_planets: int) -> tuple[str, float]
     signal, wheel = KEY_SIGNALS[keying]
     r_b = pair_sp.base_radius1 if wheel == "sun" else abs(pair_rp.base_radius2)
     return signal, 1.0 / (n_planets * r_b * math.cos(pair_sp.beta_b))
+
+
+def gear_pairs(drive):
+    """Sun–planet and planet–ring geometry of the KinelectricDrive (assumed module, angles, width)."""
+    return planetary_pairs(drive.z_sun, drive.z_planet, drive.z_ring, drive.m_n, drive.alpha_n, drive.beta, drive.face_width)
+
+
+def stiffness_tables(drive):
+    """ISO 6336 mesh-stiffness tables (sun–planet, planet–ring) over mesh phase and normal force.
+
+    Synthetic: the paper's table (its Fig. 8) is not published; these come
+    from the assumed geometry by ISO 6336-1 method B with the contact-line
+    shape and the low-load law, its exponent ``drive.stiffness_load_exponent``
+    (ISO 0.25; calibrated sets differ). ``drive.stiffness_scale`` is applied
+    in the mesh elements, not here.
+    """
+    sp, rp = gear_pairs(drive)
+    return tuple(mesh_stiffness_table(pair, drive.stiffness_loads, drive.stiffness_angle_points, drive.stiffness_load_exponent)
+                 for pair in (sp, rp))

@@ -42,13 +42,15 @@ from linearize.modal_tuning import tune_mode_damping
 from linearize.operating_point import OperatingPoint, snapshot
 from linearize.studies import frequency_response
 from linearize.tuning import symbolic_linear_model
-from problems.kinelectric.drives import DIGITAL
-from problems.kinelectric.startup import StartupProblem, carrier_oscillation, startup_problem
 from workbench.control.active_damping import ActiveDamping
 from workbench.control.delay import PadeDelay
-from workbench.errors import InputError
-from workbench.sampled import SampleHold, simulate_sampled
+from workbench.solvers import simulate
+from workbench.solvers.sampled import hold_blocks
 from workbench.system import System
+
+from problems.kinelectric.metrics import carrier_oscillation
+from problems.kinelectric.parameters import GEAR_MODE_WHEELS as WHEELS
+from problems.kinelectric.startup import StartupProblem, startup_problem
 
 AD = "pmsm_ad"
 K_NAME, F_NAME = f"{AD}.K", f"{AD}.f_hp"
@@ -77,28 +79,21 @@ class TuningSettings:
 
 # --------------------------------------------------------------------------- systems
 def active_damping_system(problem: StartupProblem) -> System:
-    """The start-up system (dynamic gear) with ``pmsm_ad`` between the torque ramp and the PMSM control."""
-    cache = problem.__dict__.setdefault("_ad_systems", {})
-    if "sampled" not in cache:
-        base = problem.system("dynamic")
-        blocks = list(base.blocks.values()) + [ActiveDamping(AD)]
-        conns = [c for c in base.connections if c != ("pmsm_ref.torque", "pmsm_ctrl.torque_ref")]
-        if len(conns) != len(base.connections) - 1:
-            raise InputError("system", "expected the connection pmsm_ref.torque -> pmsm_ctrl.torque_ref in the start-up")
-        conns += [("pmsm_ref.torque", f"{AD}.torque_ref_in"), ("ring.speed", f"{AD}.speed"),
-                  (f"{AD}.torque_ref_out", "pmsm_ctrl.torque_ref")]
-        cache["sampled"] = System(blocks, conns, name=f"{base.name}+active-damping")
-    return cache["sampled"]
+    """The start-up system (dynamic gear) with ``pmsm_ad`` between the torque reference and the PMSM drive."""
+    return problem.system("dynamic").cached("active_damping", lambda: problem.system("dynamic").variant(
+        add=[ActiveDamping(AD, digital=True)], disconnect=[("pmsm_ref.torque", "pmsm.torque_ref")],
+        connect=[("pmsm_ref.torque", f"{AD}.torque_ref_in"), ("ring.speed", f"{AD}.speed"),
+                 (f"{AD}.torque_ref_out", "pmsm.torque_ref")],
+        name="kinelectric-startup/dynamic/machines+active-damping"))
 
 
 def continuous_system(sampled: System, tau: float) -> System:
     """The sampled system with every SampleHold closed through a Padé delay ``tau`` (s), for linearisation."""
-    holds = [b.name for b in sampled.blocks.values() if isinstance(b, SampleHold)]
-    blocks = list(sampled.blocks.values()) + [PadeDelay(f"{h}.delay", tau, "1", scale=10.0) for h in holds]
-    conns = list(sampled.connections)
-    for h in holds:
-        conns += [(f"{h}.sampled", f"{h}.delay.u"), (f"{h}.delay.y", f"{h}.held")]
-    return System(blocks, conns, name=f"{sampled.name} (continuous, Pade delay {tau:.3g} s)")
+    holds = hold_blocks(sampled)
+    units = {h: sampled.unit(f"{h}.sampled") for h in holds}
+    return sampled.variant(add=[PadeDelay(f"{h}.delay", tau, units[h], scale=10.0) for h in holds],
+                           connect=[c for h in holds for c in ((f"{h}.sampled", f"{h}.delay.u"), (f"{h}.delay.y", f"{h}.held"))],
+                           name=f"{sampled.name} (continuous, Pade delay {tau:.3g} s)")
 
 
 def continuous_point(sampled: System, cont: System, res, t: float) -> OperatingPoint:
@@ -115,10 +110,10 @@ def continuous_point(sampled: System, cont: System, res, t: float) -> OperatingP
 def run(problem: StartupProblem, params: dict, t_end: float, fs: float = 16e3, progress=None):
     """The sampled start-up with active damping (``params``: K, f_hp), all digital controllers sampled."""
     sysad = active_damping_system(problem)
-    chans = problem.recorded_channels("dynamic") + [f"{AD}.damping_torque", "*_hold_*.sampled", "pmsm.i_d", "pmsm.i_q", "im.i_d", "im.i_q"]
-    return simulate_sampled(sysad, t_end, fs, digital=DIGITAL + (AD,), control_rate=problem.settings.control_rate,
-                            fixed=problem.fixed, params=params, channels=chans, progress=progress,
-                            meta={"problem": "kinelectric-active-damping", "gear": "dynamic"})
+    chans = problem.recorded_channels("dynamic") + [f"{AD}.damping_torque", "*.hold_*.sampled", "pmsm.machine.i_d",
+                                                    "pmsm.machine.i_q", "im.machine.i_d", "im.machine.i_q"]
+    return simulate(sysad, t_end, fs, solver=problem.solver(), params=params, channels=chans, progress=progress,
+                    meta={"problem": "kinelectric-active-damping", "gear": "dynamic"})
 
 
 # --------------------------------------------------------------------------- the NLP
@@ -137,7 +132,7 @@ def tune(problem: StartupProblem, res, settings: TuningSettings = TuningSettings
         m = symbolic_linear_model(cont, op, {K_NAME: K, F_NAME: F}, stiffness=s.stiffness)
         fA = ca.Function("A", [K, F], [m.A])
         models.append(lambda th, fA=fA: fA(th[K_NAME], th[F_NAME]))
-        g = linearize(cont, op.with_values({K_NAME: s.K[0], F_NAME: s.f_hp[0]}), outputs=[], stiffness=s.stiffness).gear_mode()
+        g = linearize(cont, op.with_values({K_NAME: s.K[0], F_NAME: s.f_hp[0]}), outputs=[], stiffness=s.stiffness).gear_mode(WHEELS)
         targets.append(g.eigenvalue)
         before.append(g)
     result = tune_mode_damping(models, {K_NAME: s.K[0], F_NAME: s.f_hp[0]},
@@ -149,8 +144,8 @@ def tune(problem: StartupProblem, res, settings: TuningSettings = TuningSettings
 
 # --------------------------------------------------------------------------- study + report
 def _max_currents(res):
-    return (float(np.max(np.hypot(res["pmsm.i_d"], res["pmsm.i_q"]))),
-            float(np.max(np.hypot(res["im.i_d"], res["im.i_q"]))))
+    return (float(np.max(np.hypot(res["pmsm.machine.i_d"], res["pmsm.machine.i_q"]))),
+            float(np.max(np.hypot(res["im.machine.i_d"], res["im.machine.i_q"]))))
 
 
 def study(out_dir=None, *, settings: TuningSettings = TuningSettings(), print_level: int = 5, log=print) -> dict:
@@ -170,7 +165,7 @@ def study(out_dir=None, *, settings: TuningSettings = TuningSettings(), print_le
     log(f"tuned start-up, {s.t_end:g} s ...")
     res1 = run(problem, dict(result.theta), s.t_end, s.fs)
     osc0, osc1 = carrier_oscillation(res0), carrier_oscillation(res1)
-    sum0, sum1 = problem.summary(res0), problem.summary(res1)
+    sum0, sum1 = problem.run_summary(res0), problem.run_summary(res1)
     i0, i1 = _max_currents(res0), _max_currents(res1)
     summary = {
         "K_Nms_per_rad": result.theta[K_NAME], "f_hp_Hz": result.theta[F_NAME],

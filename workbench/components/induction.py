@@ -26,24 +26,18 @@ so with the states i_s (``i_d, i_q``) and psi_R (``psi_d, psi_q``)::
     slip_speed = R_R Im(conj(psi_R) i_s) / |psi_R|^2    (rad/s el., rotor-flux speed minus w_r)
 
 Feeding the controller's frame: a rotor-flux-oriented controller that integrates
-its flux angle from ``w_r + slip estimate`` can give that speed as
-``frame_speed``; the machine is then simulated in the controller's (estimated)
-flux frame and the voltages and currents need no rotation (smooth states, fast
-integration). The true rotor flux then has a q component exactly when the
-observer is wrong. With ``frame_speed = 0`` the voltages are alpha-beta
-voltages (controller rotates them with its angle).
+its flux angle from ``w_r + slip estimate`` can give that speed as the input
+``frame_speed`` (``frame="input"``); the machine is then simulated in the
+controller's (estimated) flux frame and the voltages and currents need no
+rotation (smooth states, fast integration). The true rotor flux then has a q
+component exactly when the observer is wrong. With ``frame="stationary"``
+(no input, w_k = 0) the voltages are alpha-beta voltages (the controller
+rotates them with its angle).
 
-Sign convention: motor convention; ``torque`` acts on the rotor body in the
-common positive sense, ``power_el`` = 1.5 (u_d i_d + u_q i_q) is drawn from the
-inverter; ``power_el = copper_loss + rotor_loss + d(magnetic_energy)/dt + power_mech``.
-Call the block ``"im"`` to keep the signal name ``im.torque`` of the ideal
-:class:`~workbench.components.mechanics.TorqueActuator` it replaces.
-
-Synthetic parameters
---------------------
-:class:`InductionMachineParams` holds a plausible 15 kW, 45,000 rpm, 48 V,
-1-pole-pair machine for the KinelectricDrive flywheel. They are SYNTHETIC: the
-paper publishes no IM data. See the class for the derivation.
+Sign convention: motor convention; ``torque`` acts on the body at the
+``rotor`` flange in the common positive sense, ``power_el`` = 1.5 (u_d i_d +
+u_q i_q) is drawn from the inverter (connector ``ac``);
+``power_el = copper_loss + rotor_loss + d(magnetic_energy)/dt + power_mech``.
 """
 
 from __future__ import annotations
@@ -53,24 +47,13 @@ from dataclasses import asdict, dataclass
 
 import casadi as ca
 
-from workbench.block import Block, Equations, Parameter, Port, Symbols, Variable
+from workbench.block import Block, Equations, Flange, Parameter, Port, Storage, Symbols, Variable, dq_port
 from workbench.errors import InputError
 
 
 @dataclass(frozen=True)
 class InductionMachineParams:
-    """Synthetic inverse-Gamma parameters of the KinelectricDrive IM (SYNTHETIC, not from the paper).
-
-    Design targets: 15 kW short-term, 45,000 rpm maximum, 48 V DC link
-    (linear-modulation limit 48/sqrt(3) = 27.7 V phase peak), 1 pole pair
-    (750 Hz at 45,000 rpm), maximum torque 10.5 N m (paper). Base speed where
-    15 kW meets 10.5 N m: 1430 rad/s = 13,600 rpm; there, at rated flux and
-    10.5 N m, |psi_s| w_el + R_s |i_s| is about 27 V, just inside the
-    voltage limit, so the paper's start-up to 12,000 rpm needs no field
-    weakening. Derived figures at 10.5 N m, rated flux: i_sd = 200 A, i_sq =
-    437 A (|i_s| = 480 A peak, 340 A rms), slip speed 68 rad/s (4.8 % at base
-    speed), rotor time constant L_M / R_R = 32 ms, copper losses about
-    0.7 kW (stator) + 0.7 kW (rotor).
+    """Inverse-Gamma parameters of an induction machine and its limits (SI).
 
     Attributes
     ----------
@@ -85,9 +68,9 @@ class InductionMachineParams:
     L_M : float
         Magnetising inductance (inverse-Gamma) [H].
     psi_R_rated : float
-        Rated rotor-flux amplitude [Wb] (i_sd = psi_R / L_M = 200 A).
+        Rated rotor-flux amplitude [Wb].
     torque_max : float
-        Torque limit [N m] (paper: 10.5 N m).
+        Torque limit [N m].
     current_max : float
         Stator current limit (phase peak) [A].
     n_max_rpm : float
@@ -95,20 +78,20 @@ class InductionMachineParams:
     power_max : float
         Short-term power [W].
     u_dc : float
-        DC-link voltage [V].
+        DC-link voltage the machine is designed for [V].
     """
 
-    pole_pairs: int = 1
-    R_s: float = 3.0e-3
-    R_R: float = 2.5e-3
-    L_sigma: float = 6.0e-6
-    L_M: float = 80.0e-6
-    psi_R_rated: float = 16.0e-3
-    torque_max: float = 10.5
-    current_max: float = 600.0
-    n_max_rpm: float = 45000.0
-    power_max: float = 15000.0
-    u_dc: float = 48.0
+    pole_pairs: int
+    R_s: float
+    R_R: float
+    L_sigma: float
+    L_M: float
+    psi_R_rated: float
+    torque_max: float
+    current_max: float
+    n_max_rpm: float
+    power_max: float
+    u_dc: float
 
     @property
     def rotor_time_constant(self) -> float:
@@ -157,9 +140,10 @@ class InductionMachine(Block):
     States: ``i_d``, ``i_q`` (A, stator current), ``psi_d``, ``psi_q`` (Wb, rotor flux),
     in the frame rotating at ``frame_speed``.
 
-    Inputs: ``u_d``, ``u_q`` (V, stator voltage in that frame), ``speed``
-    (rad/s, mechanical rotor speed), ``frame_speed`` (rad/s electrical,
-    default 0: stator-fixed).
+    Flange ``rotor``. Connector ``ac``: inputs ``u_d``, ``u_q`` (V, stator
+    voltage in the frame), currents ``i_d``, ``i_q``. With ``frame="input"``
+    the input ``frame_speed`` (rad/s electrical) sets the frame's speed;
+    with ``frame="stationary"`` the frame is stator-fixed.
 
     Parameters (symbolic): ``R_s``, ``R_R`` (Ohm), ``L_sigma``, ``L_M`` (H).
 
@@ -167,17 +151,22 @@ class InductionMachine(Block):
     ``current`` (A, |i_s|), ``slip_speed`` (rad/s el.), ``slip`` (-, slip
     speed / rotor-flux speed, regularised near zero frequency), ``power_el``,
     ``copper_loss`` (stator), ``rotor_loss``, ``power_mech`` (W),
-    ``magnetic_energy`` (J).
+    ``magnetic_energy`` (J), ``speed`` (rad/s, of the rotor, for a speed
+    measurement).
 
     Parameters
     ----------
     name : str
-        Use ``"im"`` in a drivetrain.
     params : InductionMachineParams
+    frame : {"input", "stationary"}
+        The dq frame: set by the input ``frame_speed``, or stator-fixed.
     """
 
-    def __init__(self, name: str, params: InductionMachineParams = InductionMachineParams(), *,
+    def __init__(self, name: str, params: InductionMachineParams, *, frame: str = "input",
                  current_scale: float = 100.0, flux_scale: float = 0.01):
+        if frame not in ("input", "stationary"):
+            raise InputError(f"{name}.frame", f"must be 'input' or 'stationary', got {frame!r}")
+        self.frame = frame
         if not isinstance(params, InductionMachineParams):
             raise InputError(f"{name}.params", f"expected InductionMachineParams, got {type(params).__name__}")
         if int(params.pole_pairs) != params.pole_pairs or params.pole_pairs < 1:
@@ -189,11 +178,20 @@ class InductionMachine(Block):
     def states(self):
         ci, cf = self._scales
         return [
-            Variable("i_d", "A", 0.0, ci, "stator current, d (frame)"),
-            Variable("i_q", "A", 0.0, ci, "stator current, q (frame)"),
-            Variable("psi_d", "Wb", 0.0, cf, "rotor flux (inverse Gamma), d (frame)"),
-            Variable("psi_q", "Wb", 0.0, cf, "rotor flux (inverse Gamma), q (frame)"),
+            Variable("i_d", "A", 0.0, ci, "stator current, d (frame)", kind="electrical"),
+            Variable("i_q", "A", 0.0, ci, "stator current, q (frame)", kind="electrical"),
+            Variable("psi_d", "Wb", 0.0, cf, "rotor flux (inverse Gamma), d (frame)", kind="electrical"),
+            Variable("psi_q", "Wb", 0.0, cf, "rotor flux (inverse Gamma), q (frame)", kind="electrical"),
         ]
+
+    def flanges(self):
+        return [Flange("rotor", "the rotor")]
+
+    def connectors(self):
+        return [dq_port("ac", imposes="current")]
+
+    def storages(self):
+        return [Storage("magnetic", energy="magnetic_energy")]
 
     def parameters(self):
         return [
@@ -207,8 +205,7 @@ class InductionMachine(Block):
         return [
             Port("u_d", "V", doc="stator voltage, d (frame)"),
             Port("u_q", "V", doc="stator voltage, q (frame)"),
-            Port("speed", "rad/s", doc="mechanical rotor speed"),
-            Port("frame_speed", "rad/s", 0.0, doc="electrical speed of the dq frame (0: stator fixed)"),
+            *([Port("frame_speed", "rad/s", doc="electrical speed of the dq frame")] if self.frame == "input" else []),
         ]
 
     def outputs(self):
@@ -223,11 +220,14 @@ class InductionMachine(Block):
             Port("rotor_loss", "W", doc="rotor copper loss"),
             Port("power_mech", "W", doc="mechanical power to the rotor body"),
             Port("magnetic_energy", "J", doc="stored magnetic energy"),
+            Port("speed", "rad/s", doc="rotor speed (the measurement a speed controller reads)"),
         ]
 
     def equations(self, s: Symbols) -> Equations:
         i_d, i_q, f_d, f_q = s.x["i_d"], s.x["i_q"], s.x["psi_d"], s.x["psi_q"]
-        u_d, u_q, w_m, w_k = s.u["u_d"], s.u["u_q"], s.u["speed"], s.u["frame_speed"]
+        u_d, u_q = s.u["u_d"], s.u["u_q"]
+        w_m = s.flange("rotor").speed
+        w_k = s.u["frame_speed"] if self.frame == "input" else 0.0 * w_m
         Rs, RR, Ls, LM = s.p["R_s"], s.p["R_R"], s.p["L_sigma"], s.p["L_M"]
         p = int(self.params.pole_pairs)
         w_r = p * w_m
@@ -248,6 +248,7 @@ class InductionMachine(Block):
         i_Rd, i_Rq = f_d / LM - i_d, f_q / LM - i_q
         return Equations(
             ode={"i_d": did, "i_q": diq, "psi_d": dfd, "psi_q": dfq},
+            torque={"rotor": -T},
             out={
                 "torque": T,
                 "flux": ca.sqrt(f2),
@@ -259,5 +260,6 @@ class InductionMachine(Block):
                 "rotor_loss": 1.5 * RR * (i_Rd**2 + i_Rq**2),
                 "power_mech": T * w_m,
                 "magnetic_energy": 1.5 * (0.5 * Ls * (i_d**2 + i_q**2) + 0.5 * f2 / LM),
+                "speed": w_m + 0 * s.t,
             },
         )

@@ -1,7 +1,6 @@
 r"""Average-value two-level inverter and DC link.
 
-:class:`AverageInverter` -- the default inverter model (DESIGN.md "Control and
-power electronics"): the switching is averaged over a PWM period, so the
+:class:`AverageInverter` -- the default inverter model: the switching is averaged over a PWM period, so the
 applied voltage equals the command inside the linear-modulation range of
 space-vector PWM and is scaled back onto its circle outside::
 
@@ -9,10 +8,12 @@ space-vector PWM and is scaled back onto its circle outside::
     u = u_ref * min(1, U_max / |u_ref|)          (V; any dq or alpha-beta frame)
     i_dc = 1.5 (u_d i_d + u_q i_q) / U_dc        (A, lossless: DC power = AC power)
 
-``i_dc`` > 0 is drawn from the DC link (motoring). A switched model (carrier
-comparison, dead time) is a later option.
+``i_dc`` > 0 is drawn from the DC link (motoring). Connectors: ``ac``
+(imposes ``u_d, u_q``; takes the machine's ``i_d, i_q``) and ``dc`` (takes
+``u_dc``; imposes ``i_dc``). A switched model (carrier comparison, dead time)
+is a later option.
 
-:class:`DcLink` -- the 48 V supply: an ideal source ``U0`` (default), or with a
+:class:`DcLink` -- the DC supply: an ideal source ``U0`` (default), or with a
 source resistance ``R_source`` (algebraic DC voltage, IDAS), or with a DC-link
 capacitor ``C`` fed through ``R_source`` (a state)::
 
@@ -20,7 +21,8 @@ capacitor ``C`` fed through ``R_source`` (a state)::
     resistive:     0 = u_dc - U0 + R_source i_dc                  (algebraic variable)
     capacitor:     C du_dc/dt = (U0 - u_dc) / R_source - i_dc     (state)
 
-``i_dc`` sums all connected inverters (``many=True``).
+``i_dc`` sums all connected inverters (``many=True``); connector ``dc``
+imposes ``u_dc``. The start value of a capacitor's voltage is ``U0``.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ import math
 
 import casadi as ca
 
-from workbench.block import Block, Equations, Parameter, Port, Symbols, Variable
+from workbench.block import Block, Equations, Parameter, Port, Symbols, Variable, dc_port, dq_port
 from workbench.errors import InputError
 
 
@@ -45,11 +47,14 @@ class AverageInverter(Block):
     """Average-value inverter: voltage command -> applied voltage with the DC-link limit.
 
     Inputs: ``u_d_ref``, ``u_q_ref`` (V, command), ``i_d``, ``i_q`` (A, machine
-    currents in the same frame), ``u_dc`` (V, default 48).
+    currents in the same frame), ``u_dc`` (V).
 
     Outputs: ``u_d``, ``u_q`` (V, applied), ``i_dc`` (A, drawn from the DC link),
     ``power_dc`` (W), ``modulation`` (|u_ref| / U_max, -).
     """
+
+    def connectors(self):
+        return [dq_port("ac", imposes="voltage"), dc_port("dc", imposes="current")]
 
     def inputs(self):
         return [
@@ -57,7 +62,7 @@ class AverageInverter(Block):
             Port("u_q_ref", "V", doc="voltage command, q"),
             Port("i_d", "A", doc="machine current, d"),
             Port("i_q", "A", doc="machine current, q"),
-            Port("u_dc", "V", 48.0, doc="DC-link voltage"),
+            Port("u_dc", "V", doc="DC-link voltage"),
         ]
 
     def outputs(self):
@@ -77,7 +82,7 @@ class AverageInverter(Block):
 
 
 class DcLink(Block):
-    """DC supply of the drives: ideal 48 V source, optionally with source resistance and capacitor.
+    """DC supply of the drives: an ideal source ``U0``, optionally with source resistance and capacitor.
 
     Inputs: ``i_dc`` (A, sum of the inverters' DC currents, ``many=True``).
     Outputs: ``u_dc`` (V) (a state with a capacitor, an algebraic variable with
@@ -87,14 +92,14 @@ class DcLink(Block):
     ----------
     name : str
     U0 : float
-        Source voltage, V (default 48).
+        Source voltage, V.
     R_source : float
         Source resistance, Ohm (>= 0; > 0 needed with a capacitor).
     C : float or None
         DC-link capacitance, F (None: no capacitor).
     """
 
-    def __init__(self, name: str, U0: float = 48.0, R_source: float = 0.0, C: float | None = None):
+    def __init__(self, name: str, U0: float, R_source: float = 0.0, C: float | None = None):
         if C is not None and not C > 0:
             raise InputError(f"{name}.C", f"capacitance must be > 0 F or None, got {C!r}")
         if C is not None and not R_source > 0:
@@ -104,13 +109,16 @@ class DcLink(Block):
         super().__init__(name, **vals)
 
     def states(self):
-        return [Variable("u_dc", "V", self.value("U0"), 50.0, "DC-link voltage")] if self.mode == "capacitor" else []
+        return [Variable("u_dc", "V", "U0", 50.0, "DC-link voltage", kind="electrical")] if self.mode == "capacitor" else []
 
     def algebraics(self):
-        return [Variable("u_dc", "V", self.value("U0"), 50.0, "DC-link voltage")] if self.mode == "resistive" else []
+        return [Variable("u_dc", "V", "U0", 50.0, "DC-link voltage")] if self.mode == "resistive" else []
+
+    def connectors(self):
+        return [dc_port("dc", imposes="voltage")]
 
     def parameters(self):
-        p = [Parameter("U0", 48.0, "V", 1e-6, 1e5, "source voltage"),
+        p = [Parameter("U0", 1.0, "V", 1e-6, 1e5, "source voltage"),
              Parameter("R_source", 0.0, "Ohm", 0.0, 1e6, "source resistance")]
         if self.mode == "capacitor":
             p.append(Parameter("C", 1e-3, "F", 1e-12, 1e3, "DC-link capacitance"))

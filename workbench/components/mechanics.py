@@ -1,8 +1,12 @@
-"""Rigid rotating bodies, motion targets and torque sources.
+"""Rotational mechanics: bodies, motion sources, torque sources, springs and dampers.
 
-Sign convention (DESIGN.md): one positive sense of rotation about the gear axis
-for every body; a torque on a body is positive in that sense. Angles in rad,
-speeds in rad/s, torques in N m, inertias in kg m².
+Every component meets the others at flanges (:class:`~workbench.block.Flange`):
+``connect("shaft.b", "load.flange")`` joins two flanges at one node. Sign
+convention (as Modelica.Mechanics.Rotational): one positive sense of rotation
+about the axis for every body; ``Equations.torque[f]`` is the torque a
+component *receives* through flange ``f``, so a source that drives the node
+with T receives −T. Angles in rad, speeds in rad/s, torques in N m, inertias
+in kg m².
 """
 
 from __future__ import annotations
@@ -11,20 +15,22 @@ from typing import Callable
 
 import casadi as ca
 
-from workbench.block import Block, Equations, Parameter, Port, Symbols, Variable
+from workbench.block import Block, Body, Elastic, Equations, Flange, Parameter, Port, Symbols, Variable
 from workbench.errors import InputError
 
 
 class Inertia(Block):
     """A rigid body with one rotational degree of freedom (ideal bearings).
 
-    Equations::
+    Its flange's node is a body: states ``<name>.angle`` (rad) and
+    ``<name>.speed`` (rad/s), output ``<name>.accel`` (rad/s²), with::
 
-        d(angle)/dt = speed
-        J d(speed)/dt = torque          (sum of all connected torques)
+        J_node d(speed)/dt = -Σ torques received by the other blocks at the node
 
-    Outputs ``accel`` = torque / J (rad/s²), ``kinetic_energy`` = J speed² / 2 (J)
-    and ``power_in`` = torque · speed (W, power of all torques acting on it).
+    where ``J_node`` is this ``J`` plus whatever else is attached there.
+
+    Outputs ``kinetic_energy`` = J speed² / 2 (J, of this body) and
+    ``power_in`` = J accel speed (W, the rate of that energy).
 
     Parameters
     ----------
@@ -35,42 +41,35 @@ class Inertia(Block):
         Nominal angle magnitude for the solver's error control (rad).
     speed_scale : float
         Nominal speed magnitude (rad/s).
+    tags : tuple of str
+        Roles other parts of the workbench read (e.g. ``("planet",)``).
     """
 
-    torque_input = "torque"
-    """Name of the input that sums the torques acting on the body."""
-
-    def __init__(self, name: str, J: float, *, angle_scale: float = 1.0e3, speed_scale: float = 1.0e3):
+    def __init__(self, name: str, J: float, *, angle_scale: float = 1.0e3, speed_scale: float = 1.0e3,
+                 tags: tuple[str, ...] = ()):
         if not isinstance(J, (int, float)) or not J > 0:
             raise InputError(f"{name}.J", f"moment of inertia must be > 0 kg m², got {J!r}")
-        self._angle_scale, self._speed_scale = angle_scale, speed_scale
+        self._body = (angle_scale, speed_scale, tuple(tags))
         super().__init__(name, J=J)
 
-    def states(self):
-        return [
-            Variable("angle", "rad", 0.0, self._angle_scale, "rotation angle"),
-            Variable("speed", "rad/s", 0.0, self._speed_scale, "angular speed"),
-        ]
+    def flanges(self):
+        return [Flange("flange", "the body")]
+
+    def bodies(self):
+        a, w, tags = self._body
+        return [Body("flange", self.name, a, w, tags)]
 
     def parameters(self):
         return [Parameter("J", 1.0, "kg m^2", 1e-12, 1e6, "moment of inertia")]
 
-    def inputs(self):
-        return [Port("torque", "N m", 0.0, many=True, doc="sum of torques acting on the body")]
-
     def outputs(self):
-        return [
-            Port("accel", "rad/s^2", doc="angular acceleration"),
-            Port("kinetic_energy", "J", doc="rotational kinetic energy"),
-            Port("power_in", "W", doc="power of the torques acting on the body"),
-        ]
+        return [Port("kinetic_energy", "J", doc="rotational kinetic energy of this body"),
+                Port("power_in", "W", doc="rate of its kinetic energy, J accel speed")]
 
     def equations(self, s: Symbols) -> Equations:
-        J, w, T = s.p["J"], s.x["speed"], s.u["torque"]
-        return Equations(
-            ode={"angle": w, "speed": T / J},
-            out={"accel": T / J, "kinetic_energy": 0.5 * J * w**2, "power_in": T * w},
-        )
+        J, f = s.p["J"], s.flange("flange")
+        return Equations(inertia={"flange": J},
+                         out={"kinetic_energy": 0.5 * J * f.speed**2, "power_in": J * f.accel * f.speed})
 
 
 SpeedProfile = Callable[[ca.MX, dict], tuple[ca.MX, ca.MX, ca.MX]]
@@ -78,26 +77,27 @@ SpeedProfile = Callable[[ca.MX, dict], tuple[ca.MX, ca.MX, ca.MX]]
 
 
 class MotionTarget(Block):
-    """A body whose motion is prescribed; the torque that keeps it there is an output.
+    """A motion source: prescribes the motion of its flange's node; the torque that takes is an output.
 
-    With the default profile the body turns at the constant ``speed``
+    With the default profile the node turns at the constant ``speed``
     (default 0: a held shaft, like the KinelectricDrive's carrier)::
 
         angle = speed · t,   accel = 0
 
-    The reaction ``torque`` is what the motion target (the test-bench drive or
-    the vehicle) applies to the body so that it follows the profile::
+    The reaction ``torque`` is what the motion source (the test-bench drive,
+    the vehicle) applies to the node so that it follows the profile::
 
-        torque = J · accel − torque_in
+        torque = J_node · accel − torque_others
 
-    where ``torque_in`` is the sum of all other torques on the body. Power
-    delivered by the target: ``power_in = torque · speed``.
+    with ``J_node`` this block's ``J`` (the inertia of the driven body) plus
+    what else is attached at the node and ``torque_others`` the torques the
+    other blocks apply there. Power delivered: ``power_in = torque · speed``.
 
     Parameters
     ----------
     name : str
     J : float
-        Inertia of the body, kg m² (>= 0; it only changes the reaction torque).
+        Inertia of the driven body, kg m² (>= 0; it only changes the reaction torque).
     speed : float
         Constant prescribed speed, rad/s (used when ``profile`` is None).
     profile : callable, optional
@@ -105,14 +105,14 @@ class MotionTarget(Block):
         the time ``t`` (s) and this block's parameter symbols ``p``.
     """
 
-    torque_input = "torque_in"
-    """Name of the input that sums the other torques acting on the body."""
-
     def __init__(self, name: str, J: float = 0.0, speed: float = 0.0, profile: SpeedProfile | None = None):
         if not isinstance(J, (int, float)) or J < 0:
             raise InputError(f"{name}.J", f"moment of inertia must be >= 0 kg m², got {J!r}")
         self._profile = profile
         super().__init__(name, J=J, speed=speed)
+
+    def flanges(self):
+        return [Flange("flange", "the driven body", motion=True)]
 
     def parameters(self):
         return [
@@ -120,16 +120,13 @@ class MotionTarget(Block):
             Parameter("speed", 0.0, "rad/s", doc="constant prescribed speed"),
         ]
 
-    def inputs(self):
-        return [Port("torque_in", "N m", 0.0, many=True, doc="sum of the other torques acting on the body")]
-
     def outputs(self):
         return [
             Port("angle", "rad", doc="prescribed angle"),
             Port("speed", "rad/s", doc="prescribed speed"),
             Port("accel", "rad/s^2", doc="prescribed acceleration"),
-            Port("torque", "N m", doc="reaction torque of the motion target on the body"),
-            Port("power_in", "W", doc="power delivered by the motion target"),
+            Port("torque", "N m", doc="reaction torque of the motion source on the body"),
+            Port("power_in", "W", doc="power delivered by the motion source"),
         ]
 
     def equations(self, s: Symbols) -> Equations:
@@ -138,23 +135,67 @@ class MotionTarget(Block):
             angle, speed, accel = w * s.t, w + 0 * s.t, 0 * s.t
         else:
             angle, speed, accel = self._profile(s.t, s.p)
-        torque = s.p["J"] * accel - s.u["torque_in"]
-        return Equations(out={"angle": angle, "speed": speed, "accel": accel, "torque": torque, "power_in": torque * speed})
+        f = s.flange("flange")
+        torque = f.inertia * accel - f.torque_others
+        return Equations(
+            inertia={"flange": s.p["J"]}, motion={"flange": (angle, speed, accel)},
+            out={"angle": angle, "speed": speed, "accel": accel, "torque": torque, "power_in": torque * speed})
+
+
+class Fixed(Block):
+    """Ground: holds its flange's node at rest; output ``torque`` is the reaction (N m) the ground applies."""
+
+    def flanges(self):
+        return [Flange("flange", "held at rest", motion=True)]
+
+    def outputs(self):
+        return [Port("torque", "N m", doc="reaction torque of the ground on the held node")]
+
+    def equations(self, s: Symbols) -> Equations:
+        f = s.flange("flange")
+        zero = 0 * s.t
+        return Equations(motion={"flange": (zero, zero, zero)}, out={"torque": -f.torque_others + zero})
+
+
+class TorqueActuator(Block):
+    """An ideal torque source: applies its torque command to the node at its flange at once::
+
+        torque = torque_ref          (N m, applied to the node)
+
+    The stand-in for a drive (machine + inverter + current control) until a
+    machine model is used; ``power`` = torque · speed of the node (W).
+    """
+
+    def flanges(self):
+        return [Flange("flange", "the driven shaft")]
+
+    def inputs(self):
+        return [Port("torque_ref", "N m", doc="torque command")]
+
+    def outputs(self):
+        return [Port("torque", "N m", doc="torque applied to the shaft"),
+                Port("power", "W", doc="mechanical power delivered to the shaft")]
+
+    def equations(self, s: Symbols) -> Equations:
+        T = s.u["torque_ref"]
+        return Equations(torque={"flange": -T}, out={"torque": T, "power": T * s.flange("flange").speed})
 
 
 class TorqueRamp(Block):
     """A torque source that ramps linearly from 0 to ``torque`` in ``rise_time``, then holds::
 
-        T(t) = torque · min(t / rise_time, 1)        (N m)
+        T(t) = torque · min(t / rise_time, 1)        (N m, applied to the node at the flange)
 
-    Stands in for a torque-controlled machine until a machine model is used.
-    Connect ``torque`` to a body's torque input.
+    Outputs ``torque`` (N m) and ``power`` (W, torque · speed of the node).
     """
 
     def __init__(self, name: str, torque: float, rise_time: float):
         if not rise_time > 0:
             raise InputError(f"{name}.rise_time", f"rise time must be > 0 s, got {rise_time!r}")
         super().__init__(name, torque=torque, rise_time=rise_time)
+
+    def flanges(self):
+        return [Flange("flange", "the driven shaft")]
 
     def parameters(self):
         return [
@@ -163,30 +204,88 @@ class TorqueRamp(Block):
         ]
 
     def outputs(self):
-        return [Port("torque", "N m", doc="source torque")]
+        return [Port("torque", "N m", doc="source torque"), Port("power", "W", doc="power delivered to the shaft")]
 
     def equations(self, s: Symbols) -> Equations:
-        ramp = ca.fmin(ca.fmax(s.t / s.p["rise_time"], 0.0), 1.0)
-        return Equations(out={"torque": s.p["torque"] * ramp})
+        T = s.p["torque"] * ca.fmin(ca.fmax(s.t / s.p["rise_time"], 0.0), 1.0)
+        return Equations(torque={"flange": -T}, out={"torque": T, "power": T * s.flange("flange").speed})
 
 
-class TorqueActuator(Block):
-    """An ideal torque-controlled machine: applies its torque command at once::
+class SpringDamper(Block):
+    """Torsional spring and damper in parallel between flanges ``a`` and ``b`` (a shaft)::
 
-        torque = torque_ref          (N m)
+        d(twist)/dt = w_b − w_a
+        tau = c · twist + d · (w_b − w_a)           torque = {a: −tau, b: +tau}
 
-    The stand-in for a drive (machine + inverter + current control) until a
-    machine model is used; it keeps the drive's signal names (``im.torque``,
-    ``pmsm.torque``) so swapping in a machine model is a swap of blocks.
-    Its ``power`` output is torque · speed of the shaft it drives (W).
+    ``twist`` (rad) is a state integrated from the speeds, not the difference
+    of two large absolute angles, so its tolerance is that of a small
+    deflection. Outputs ``torque`` (tau, N m, the torque the shaft transmits
+    from a to b), ``elastic_energy`` (c twist² / 2, J) and ``damping_power``
+    (d (w_b − w_a)², W).
+
+    Parameters
+    ----------
+    name : str
+    c : float
+        Torsional stiffness, N m/rad (>= 0).
+    d : float
+        Torsional damping, N m s/rad (>= 0).
+    twist_scale : float
+        Nominal twist for the solver's error control, rad.
     """
 
-    def inputs(self):
-        return [Port("torque_ref", "N m", doc="torque command"), Port("speed", "rad/s", doc="speed of the driven shaft")]
+    def __init__(self, name: str, c: float, d: float = 0.0, *, twist_scale: float = 1e-3):
+        self._scale = twist_scale
+        super().__init__(name, c=c, d=d)
+
+    def flanges(self):
+        return [Flange("a", "driving end"), Flange("b", "driven end")]
+
+    def states(self):
+        return [Variable("twist", "rad", 0.0, self._scale, "twist of b against a", kind="mechanical")]
+
+    def parameters(self):
+        return [Parameter("c", 1e4, "N m/rad", 0.0, 1e12, "torsional stiffness"),
+                Parameter("d", 0.0, "N m s/rad", 0.0, 1e9, "torsional damping")]
+
+    def elastic(self):
+        return [Elastic("twist", "spring_torque", kind="shaft")]
 
     def outputs(self):
-        return [Port("torque", "N m", doc="air-gap torque on the rotor"), Port("power", "W", doc="mechanical power delivered to the shaft")]
+        return [Port("torque", "N m", doc="transmitted torque c twist + d rate"),
+                Port("spring_torque", "N m", doc="elastic part c twist"),
+                Port("elastic_energy", "J", doc="c twist^2 / 2"),
+                Port("damping_power", "W", doc="power dissipated in the damper")]
 
     def equations(self, s: Symbols) -> Equations:
-        T = s.u["torque_ref"]
-        return Equations(out={"torque": T, "power": T * s.u["speed"]})
+        rate = s.flange("b").speed - s.flange("a").speed
+        spring = s.p["c"] * s.x["twist"]
+        tau = spring + s.p["d"] * rate
+        return Equations(ode={"twist": rate}, torque={"a": -tau, "b": tau},
+                         out={"torque": tau, "spring_torque": spring, "elastic_energy": 0.5 * spring * s.x["twist"],
+                              "damping_power": s.p["d"] * rate**2})
+
+
+class Damper(Block):
+    """Torsional damper between flanges ``a`` and ``b``: ``tau = d (w_b − w_a)``, torque = {a: −tau, b: +tau}.
+
+    With ``b`` on a :class:`Fixed` ground it is a viscous brake (a dynamometer
+    load ``−d w_a``). Outputs ``torque`` (N m) and ``power`` (W, dissipated, >= 0).
+    """
+
+    def __init__(self, name: str, d: float):
+        super().__init__(name, d=d)
+
+    def flanges(self):
+        return [Flange("a"), Flange("b")]
+
+    def parameters(self):
+        return [Parameter("d", 1.0, "N m s/rad", 0.0, 1e9, "torsional damping")]
+
+    def outputs(self):
+        return [Port("torque", "N m", doc="d (w_b - w_a)"), Port("power", "W", doc="power dissipated")]
+
+    def equations(self, s: Symbols) -> Equations:
+        rate = s.flange("b").speed - s.flange("a").speed
+        tau = s.p["d"] * rate
+        return Equations(torque={"a": -tau, "b": tau}, out={"torque": tau, "power": tau * rate})

@@ -2,7 +2,8 @@
 
 A 1-D spring ``c`` and damper ``k`` along the line of action in the *normal*
 section of a helical mesh, between a wheel (sun or ring) and a planet, both
-carried relative to the carrier.
+carried relative to the carrier. The block has three flanges: ``wheel``,
+``planet`` and ``carrier`` (the planet's pin is on the carrier).
 
 Deflection (Lin & Parker torsional form, transverse base-circle kinematics,
 projected onto the normal line of action with cos β_b)::
@@ -50,12 +51,17 @@ factor D::
     k = 2 D sqrt(c · m_ref),      m_ref = m_1 m_2 / (m_1 + m_2),  m_i = J_i / (r_bi cos β_b)²
 
 the equivalent mass of the two gears along the normal line of action (the
-gear pair's own mass; DESIGN.md notes that this gives the drivetrain's gear
-mode far less than D of damping).
+gear pair's own mass: this gives a drivetrain mode much slower than the
+mesh's own frequency far less than D of damping). ``J_i`` is the inertia of
+the body at the flange (read from the node, so it follows a run-time
+override of that body's inertia); a flange whose motion is prescribed counts
+as infinitely heavy (``m_ref`` is then the other body's mass).
 
-Reactions (power consistent: F_N dδ/dt = −Σ T ω)::
+Reactions (power consistent: F_N dδ/dt = −Σ T ω), the torques the mesh
+applies to the bodies (the flanges receive their negatives)::
 
     T_1 = −F_N cos β_b r_b1,   T_2 = ∓F_N cos β_b r_b2 (− external, + internal)
+    T_c = F_N cos β_b (r_b1 ± r_b2)       (on the carrier, through the planet's pin)
 
 Force components (paper eqs. 2–4, rotation about −β and +α_n) in the
 carrier frame, acting on the planet: tangential F_t = F_N cos α_n cos β,
@@ -77,7 +83,7 @@ import math
 import casadi as ca
 import numpy as np
 
-from workbench.block import Block, Equations, Parameter, Port, Symbols, Variable
+from workbench.block import Block, Elastic, Equations, Flange, Parameter, Port, Symbols, Variable
 from workbench.components.gear_geometry import GearPair
 from workbench.errors import InputError
 from workbench.maps.mesh_stiffness import MeshStiffnessTable
@@ -102,21 +108,19 @@ def helical_force_components(F_N, alpha_n: float, beta: float):
 
 
 class GearMesh(Block):
-    """One tooth mesh between a wheel (sun or ring, body 1) and a planet (body 2).
+    """One tooth mesh between a wheel (sun or ring, flange ``wheel``) and a planet (flange ``planet``) on a carrier.
 
     Parameters
     ----------
     name : str
-        E.g. ``"mesh.sp1"``.
+        E.g. ``"gear.sp1"``.
     pair : GearPair
         Geometry; ``pair.internal`` selects the ring–planet form. For the
         external pair gear 1 is the sun; for the internal pair gear 1 is the
         planet and gear 2 the ring (the GearPair convention), and this block
-        takes the ring as its body 1.
+        takes the ring as its wheel.
     table : MeshStiffnessTable
         Stiffness along the normal line of action [N/m] over (mesh phase, load).
-    J_1, J_2 : float
-        Inertias of wheel and planet, kg m² (for the damping reference mass).
     phase : float
         Mesh phase offset γ of this mesh, rad.
     own_load_key : bool
@@ -131,7 +135,7 @@ class GearMesh(Block):
         the force law at every output sample); long runs may leave them out.
     """
 
-    def __init__(self, name: str, pair: GearPair, table: MeshStiffnessTable, J_1: float, J_2: float, *,
+    def __init__(self, name: str, pair: GearPair, table: MeshStiffnessTable, *,
                  phase: float = 0.0, own_load_key: bool = True, D: float = 0.05, scale: float = 1.0,
                  backlash: float = 50e-6, offset: float = 0.0, te1: float = 0.0, te2: float = 0.0,
                  deflection_scale: float = 1e-6, energy_outputs: bool = True):
@@ -139,9 +143,6 @@ class GearMesh(Block):
             raise InputError(f"{name}.pair", f"expected a GearPair, got {type(pair).__name__}")
         if not isinstance(table, MeshStiffnessTable):
             raise InputError(f"{name}.table", f"expected a MeshStiffnessTable, got {type(table).__name__}")
-        for field, v in (("J_1", J_1), ("J_2", J_2)):
-            if not v > 0:
-                raise InputError(f"{name}.{field}", f"inertia must be > 0 kg m², got {v!r}")
         if not D >= 0:
             raise InputError(f"{name}.D", f"damping factor must be >= 0, got {D!r}")
         if not scale > 0:
@@ -150,20 +151,23 @@ class GearMesh(Block):
         if self.own_load_key:
             table.check_own_load_keying()
         self.internal = pair.internal
-        cbb = math.cos(pair.beta_b)
         if self.internal:  # GearPair: gear 1 = planet, gear 2 = ring; here body 1 = ring
             self.r_b1, self.r_b2, self.z_1 = abs(pair.base_radius2), pair.base_radius1, pair.z2
         else:
             self.r_b1, self.r_b2, self.z_1 = pair.base_radius1, pair.base_radius2, pair.z1
-        m1, m2 = J_1 / (self.r_b1 * cbb) ** 2, J_2 / (self.r_b2 * cbb) ** 2
-        self.m_ref = m1 * m2 / (m1 + m2)
         self._deflection_scale = deflection_scale
         self.energy_outputs = bool(energy_outputs)
         super().__init__(name, D=D, scale=scale, backlash=backlash, offset=offset, te1=te1, te2=te2, phase=phase)
 
+    def flanges(self):
+        return [Flange("wheel", "sun or ring"), Flange("planet", "the planet"), Flange("carrier", "the carrier")]
+
     def states(self):
         return [Variable("deflection", "m", 0.0, self._deflection_scale,
-                         "integrated kinematic deflection along the normal line of action")]
+                         "integrated kinematic deflection along the normal line of action", kind="mechanical")]
+
+    def elastic(self):
+        return [Elastic("deflection", "force", kind="mesh", angle_flanges=("wheel", "carrier"), phase_parameter="phase")]
 
     def parameters(self):
         return [
@@ -177,16 +181,7 @@ class GearMesh(Block):
         ]
 
     def inputs(self):
-        ports = [
-            Port("wheel_speed", "rad/s", doc="speed of the sun or ring"),
-            Port("wheel_angle", "rad", doc="angle of the sun or ring"),
-            Port("planet_speed", "rad/s", doc="speed of the planet"),
-            Port("carrier_speed", "rad/s", doc="speed of the carrier"),
-            Port("carrier_angle", "rad", doc="angle of the carrier"),
-        ]
-        if not self.own_load_key:
-            ports.append(Port("load_key", "N", doc="load the stiffness table is keyed by"))
-        return ports
+        return [] if self.own_load_key else [Port("load_key", "N", doc="load the stiffness table is keyed by")]
 
     def outputs(self):
         return [
@@ -202,6 +197,7 @@ class GearMesh(Block):
             Port("F_a", "N", doc="axial force"),
             Port("wheel_torque", "N m", doc="torque of the mesh on the sun or ring"),
             Port("planet_torque", "N m", doc="torque of the mesh on the planet"),
+            Port("carrier_torque", "N m", doc="torque of the mesh on the carrier (through the planet pin)"),
             *([Port("elastic_energy", "J", doc="integral of the spring force over the compression"),
                Port("parametric_power", "W", doc="work rate of the changing mesh stiffness, dV/dphi dphi/dt")]
               if self.energy_outputs else []),
@@ -209,15 +205,30 @@ class GearMesh(Block):
             Port("load_clamp", "N", doc="how far the load key lies outside the table's load axis", kind="clamp"),
         ]
 
+    def reference_mass(self, wheel, planet):
+        """``m_ref`` (kg) from the inertias at the wheel and planet flanges (a prescribed one is infinitely heavy)."""
+        cbb = math.cos(self.pair.beta_b)
+        if wheel.prescribed and planet.prescribed:
+            raise InputError(self.name, "the motion of both the wheel and the planet is prescribed; the mesh has "
+                                        "no reference mass for its damping")
+        m1 = wheel.inertia / (self.r_b1 * cbb) ** 2
+        m2 = planet.inertia / (self.r_b2 * cbb) ** 2
+        if wheel.prescribed:
+            return m2
+        if planet.prescribed:
+            return m1
+        return m1 * m2 / (m1 + m2)
+
     def equations(self, s: Symbols) -> Equations:
         p, u = s.p, s.u
+        wheel, planet, carrier = s.flange("wheel"), s.flange("planet"), s.flange("carrier")
         cbb = math.cos(self.pair.beta_b)
         sign2 = -1.0 if self.internal else 1.0
-        w1 = u["wheel_speed"] - u["carrier_speed"]
-        w2 = u["planet_speed"] - u["carrier_speed"]
+        w1 = wheel.speed - carrier.speed
+        w2 = planet.speed - carrier.speed
         d_kin_rate = cbb * (self.r_b1 * w1 + sign2 * self.r_b2 * w2)
         dir1 = -1.0 if self.internal else 1.0
-        phi = dir1 * self.z_1 * (u["wheel_angle"] - u["carrier_angle"]) + p["phase"]
+        phi = dir1 * self.z_1 * (wheel.angle - carrier.angle) + p["phase"]
         phi_rate = dir1 * self.z_1 * w1
         s_te = p["te1"] * ca.sin(phi) + p["te2"] * ca.sin(2 * phi)
         s_te_rate = (p["te1"] * ca.cos(phi) + 2 * p["te2"] * ca.cos(2 * phi)) * phi_rate
@@ -230,11 +241,14 @@ class GearMesh(Block):
         d_abs = ca.fabs(compression)
         F_e_abs, c, load, clamp = self._spring(phi, d_abs, p["scale"], None if self.own_load_key else u["load_key"])
         F_e = ca.sign(compression) * F_e_abs
-        k = 2.0 * p["D"] * ca.sqrt(c * self.m_ref)
+        k = 2.0 * p["D"] * ca.sqrt(c * self.reference_mass(wheel, planet))
         F = ca.if_else(drive, ca.fmax(F_e + k * delta_rate, 0.0),
                        ca.if_else(back, ca.fmin(F_e + k * delta_rate, 0.0), 0.0))
-        ode = {"deflection": d_kin_rate}
         F_t, F_r, F_a = helical_force_components(F, self.pair.alpha_n, self.pair.beta)
+        # torques the flanges receive (the bodies get their negatives)
+        on_wheel = F * cbb * self.r_b1
+        on_planet = sign2 * F * cbb * self.r_b2
+        on_carrier = -(F * cbb * (self.r_b1 + sign2 * self.r_b2))
         out = {
             "force": F,
             "stiffness": c,
@@ -246,15 +260,17 @@ class GearMesh(Block):
             "F_t": F_t,
             "F_r": -F_r if self.internal else F_r,
             "F_a": F_a,
-            "wheel_torque": -F * cbb * self.r_b1,
-            "planet_torque": -sign2 * F * cbb * self.r_b2,
+            "wheel_torque": -on_wheel,
+            "planet_torque": -on_planet,
+            "carrier_torque": -on_carrier,
             "damping_power": (F - F_e) * delta_rate,
             "load_clamp": clamp,
         }
         if self.energy_outputs:
             V, dV_dphi = self._elastic_energy(phi, d_abs, p["scale"], None if self.own_load_key else u["load_key"])
             out |= {"elastic_energy": V, "parametric_power": dV_dphi * phi_rate}
-        return Equations(ode=ode, out=out)
+        return Equations(ode={"deflection": d_kin_rate}, torque={"wheel": on_wheel, "planet": on_planet, "carrier": on_carrier},
+                         out=out)
 
     def _spring(self, phi, d, scale, load_key):
         """Elastic force magnitude (N), secant stiffness (N/m), table load key (N) and clamp (N) at compression d >= 0."""

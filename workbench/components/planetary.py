@@ -1,9 +1,12 @@
-"""Planetary gear sets: tooth-number checks, body wiring, and the ideal (rigid) gear.
+"""Planetary gear sets: the ideal (rigid) gear and the dynamic (elastic) gear, with any member held.
 
-Bodies of a simple planetary set, all rotating about the gear axis in one
-positive sense: ``sun``, ``ring``, ``carrier`` and planets ``planet1`` …
-``planetN`` (each its own body, spinning about its own axis, which the carrier
-carries). Angles in rad, speeds in rad/s, torques in N m, forces in N.
+Both gears have the flanges ``sun``, ``ring`` and ``carrier``: which member
+is held, driven or free is a wiring choice (connect a
+:class:`~workbench.components.mechanics.Fixed` to hold one), not another
+model. The planets ``<gear>.planet1`` … ``<gear>.planetN`` are bodies of the
+gear (each spinning about its own axis, which the carrier carries; tagged
+``"planet"``); their orbital mass ``N m_p r_c²`` is part of the carrier's
+inertia. Angles in rad, speeds in rad/s, torques in N m, forces in N.
 
 Kinematics (rolling without slip at the pitch points, in the carrier frame,
 pitch radii r = m_t z / 2)::
@@ -21,8 +24,9 @@ import math
 
 import casadi as ca
 
-from workbench.block import Block, Equations, Parameter, Port, Symbols, Variable
+from workbench.block import Block, Body, Equations, Flange, Parameter, Port, Symbols, Variable
 from workbench.components.gear_geometry import check_planetary_teeth
+from workbench.composite import Composite
 from workbench.errors import InputError
 
 
@@ -32,42 +36,21 @@ def stationary_ratio(z_sun: int, z_ring: int) -> float:
 
 
 def planet_names(n_planets: int) -> list[str]:
-    """Default block names of the planets: ``planet1`` … ``planetN``."""
+    """Local names of the planets: ``planet1`` … ``planetN``."""
     return [f"planet{k + 1}" for k in range(n_planets)]
 
 
-def gear_connections(gear: str, bodies: dict[str, Block]) -> list[tuple[str, str]]:
-    """Connections between a planetary gear block and its body blocks.
-
-    Parameters
-    ----------
-    gear : str
-        Name of the gear block.
-    bodies : dict
-        Role (``"sun"``, ``"ring"``, ``"carrier"``, ``"planet1"`` …) → body
-        block: an :class:`~workbench.components.mechanics.Inertia` or a
-        :class:`~workbench.components.mechanics.MotionTarget`. Each gives
-        ``speed`` and ``accel`` and takes the gear's torque on the input it
-        names in ``torque_input``.
-
-    Returns
-    -------
-    list of (source, target)
-    """
-    conns = []
-    for role, body in bodies.items():
-        b = body.name
-        conns += [(f"{b}.speed", f"{gear}.{role}_speed"), (f"{b}.accel", f"{gear}.{role}_accel"),
-                  (f"{gear}.{role}_torque", f"{b}.{body.torque_input}")]
-    return conns
+MEMBERS = ("sun", "ring", "carrier")
+"""The central members of a planetary set (its flanges)."""
 
 
 class IdealPlanetaryGear(Block):
     """Rigid planetary gear: the kinematic constraints with Lagrange multipliers.
 
-    Every planet is its own body (its inertia and kinetic energy count), but
-    the teeth are rigid. Of the 2N rolling conditions only N + 1 are
-    independent (rigid planets make the load sharing statically
+    Flanges ``sun``, ``ring``, ``carrier`` and, with ``J_planet > 0``, the
+    planets ``planet1`` … ``planetN``: bodies of this block (states
+    ``<name>.planetK.angle``/``.speed``). Of the 2N rolling conditions only
+    N + 1 are independent (rigid planets make the load sharing statically
     indeterminate), so the block imposes the N sun–planet conditions and one
     sun–ring condition::
 
@@ -79,15 +62,15 @@ class IdealPlanetaryGear(Block):
     τ = Gᵀ λ, with G = ∂C/∂ω; they do no work (λᵀ G ω = 0). The conditions are
     imposed on acceleration level with Baumgarte stabilisation,
     ``G a + κ G ω = 0``, which keeps the DAE index 1; any drift of the speed
-    constraint decays with rate κ.
+    constraint decays with rate κ. With ``J_planet = 0`` the planets are
+    massless and only C_0 is imposed (Modelica's IdealPlanetary).
 
     The planets also orbit with the carrier: their mass adds
-    ``N m_p r_c²`` to the carrier's inertia, applied here as the torque
-    ``−N m_p r_c² a_c`` on the carrier (r_c = r_s + r_p, the carrier radius).
+    ``N m_p r_c²`` to the carrier's inertia (r_c = r_s + r_p).
 
     Since the individual λ are not the tooth forces (those are statically
     indeterminate for a rigid gear), the block's outputs are the torques it
-    applies to each body and the Willis residual.
+    applies to each member and the Willis residual.
 
     Parameters
     ----------
@@ -99,14 +82,19 @@ class IdealPlanetaryGear(Block):
         Normal module, m.
     beta : float
         Helix angle, rad (sets the transverse module m_t = m_n / cos β).
+    J_planet : float
+        Inertia of one planet about its own axis, kg m² (0: massless planets).
     m_planet : float
         Mass of one planet, kg (orbital inertia on the carrier).
     baumgarte : float
         κ, 1/s.
+    planet_angle_scale, planet_speed_scale : float
+        Nominal planet angle (rad) and speed (rad/s) for the solver.
     """
 
     def __init__(self, name: str, z_sun: int, z_planet: int, z_ring: int, n_planets: int = 3, *,
-                 m_n: float = 1.0e-3, beta: float = 0.0, m_planet: float = 0.0, baumgarte: float = 200.0):
+                 m_n: float = 1.0e-3, beta: float = 0.0, J_planet: float = 0.0, m_planet: float = 0.0,
+                 baumgarte: float = 200.0, planet_angle_scale: float = 1.0e3, planet_speed_scale: float = 1.0e3):
         check_planetary_teeth(z_sun, z_planet, z_ring, n_planets)
         if not m_n > 0:
             raise InputError(f"{name}.m_n", f"normal module must be > 0 m, got {m_n!r}")
@@ -114,39 +102,37 @@ class IdealPlanetaryGear(Block):
             raise InputError(f"{name}.beta", f"helix angle must be in [0, pi/2) rad, got {beta!r}")
         if not m_planet >= 0:
             raise InputError(f"{name}.m_planet", f"planet mass must be >= 0 kg, got {m_planet!r}")
+        if not J_planet >= 0:
+            raise InputError(f"{name}.J_planet", f"planet inertia must be >= 0 kg m², got {J_planet!r}")
         self.z_sun, self.z_planet, self.z_ring, self.n_planets = int(z_sun), int(z_planet), int(z_ring), int(n_planets)
         m_t = m_n / math.cos(beta)
         self.r_sun, self.r_planet, self.r_ring = m_t * z_sun / 2, m_t * z_planet / 2, m_t * z_ring / 2
         self.r_carrier = self.r_sun + self.r_planet
-        self.planets = planet_names(self.n_planets)
+        self.planets = planet_names(self.n_planets) if J_planet > 0 else []
         self._kappa = baumgarte
-        super().__init__(name, m_planet=m_planet)
+        self._planet_scales = (planet_angle_scale, planet_speed_scale)
+        super().__init__(name, m_planet=m_planet, **({"J_planet": J_planet} if self.planets else {}))
 
     @property
     def roles(self) -> list[str]:
-        return ["sun", "ring", "carrier", *self.planets]
+        return [*MEMBERS, *self.planets]
 
-    @property
-    def blocks(self) -> list[Block]:
-        """The blocks of this gear model (itself), as for :class:`DynamicPlanetaryGear`."""
-        return [self]
+    def flanges(self):
+        return [Flange(m, f"the {m}") for m in MEMBERS] + [Flange(p, f"{p} (a body of the gear)") for p in self.planets]
 
-    def connect(self, bodies: dict[str, Block]) -> list[tuple[str, str]]:
-        """Connections to the bodies (roles ``sun``, ``ring``, ``carrier``, ``planet1`` …)."""
-        return gear_connections(self.name, bodies)
+    def bodies(self):
+        a, w = self._planet_scales
+        return [Body(p, f"{self.name}.{p}", a, w, ("planet",)) for p in self.planets]
 
     def parameters(self):
-        return [Parameter("m_planet", 0.0, "kg", 0.0, 1e3, "mass of one planet (orbital inertia on the carrier)")]
+        prm = [Parameter("m_planet", 0.0, "kg", 0.0, 1e3, "mass of one planet (orbital inertia on the carrier)")]
+        if self.planets:
+            prm.append(Parameter("J_planet", 1e-5, "kg m^2", 1e-12, 1e3, "inertia of one planet about its axis"))
+        return prm
 
     def algebraics(self):
         f = [Variable(f"lambda_{p}", "N", 0.0, 100.0, f"constraint force of the sun–{p} rolling condition") for p in self.planets]
         return f + [Variable("lambda_ring", "N", 0.0, 100.0, "constraint force of the sun–ring rolling condition")]
-
-    def inputs(self):
-        ports = []
-        for r in self.roles:
-            ports += [Port(f"{r}_speed", "rad/s", doc=f"{r} speed"), Port(f"{r}_accel", "rad/s^2", doc=f"{r} acceleration")]
-        return ports
 
     def outputs(self):
         return [Port(f"{r}_torque", "N m", doc=f"torque of the gear on the {r}") for r in self.roles] + [
@@ -161,8 +147,9 @@ class IdealPlanetaryGear(Block):
         return rows
 
     def equations(self, s: Symbols) -> Equations:
-        w = {r: s.u[f"{r}_speed"] for r in self.roles}
-        a = {r: s.u[f"{r}_accel"] for r in self.roles}
+        fl = {r: s.flange(r) for r in self.roles}
+        w = {r: f.speed for r, f in fl.items()}
+        a = {r: f.accel for r, f in fl.items()}
         torque = {r: 0 for r in self.roles}
         alg = {}
         for lam_name, row in self._rows():
@@ -172,11 +159,12 @@ class IdealPlanetaryGear(Block):
             speed_c = sum(g * w[r] for r, g in row.items())
             accel_c = sum(g * a[r] for r, g in row.items())
             alg[lam_name.replace("lambda_", "rolling_")] = accel_c + self._kappa * speed_c
-        torque["carrier"] = torque["carrier"] - self.n_planets * s.p["m_planet"] * self.r_carrier**2 * a["carrier"]
         i0 = stationary_ratio(self.z_sun, self.z_ring)
         out = {f"{r}_torque": torque[r] + 0 * s.t for r in self.roles}
         out["willis_residual"] = (w["sun"] - w["carrier"]) - i0 * (w["ring"] - w["carrier"])
-        return Equations(alg=alg, out=out)
+        inertia = {"carrier": self.n_planets * s.p["m_planet"] * self.r_carrier**2}
+        inertia |= {p: s.p["J_planet"] for p in self.planets}
+        return Equations(alg=alg, out=out, inertia=inertia, torque={r: -out[f"{r}_torque"] for r in self.roles})
 
 
 # ----------------------------------------------------------------- dynamic gear
@@ -255,17 +243,18 @@ def position_error_offsets(pair_sp, pair_rp, tangential: float, radial: float) -
 
 
 class PlanetBearing(Block):
-    """The pin of one planet on the carrier: sums the planet's two mesh forces.
+    """The pin of one planet on the carrier: the planet's orbital mass and its bearing force.
 
-    In the carrier frame (tangential positive in the positive sense of
-    rotation, radial outward)::
+    The flange ``carrier`` carries the planet's orbital inertia ``m_p r_c²``
+    (the mesh forces reach the carrier through the meshes' own carrier
+    flanges). From the planet's two mesh force components, in the carrier
+    frame (tangential positive in the positive sense of rotation, radial
+    outward)::
 
         F_tangential = F_t,sp + F_t,rp,   F_radial = F_r,sp + F_r,rp
         F_axial = F_a,sp − F_a,rp          (opposite helix contact on the two meshes)
-        carrier torque = r_c F_tangential − m_p r_c² a_c
 
-    the last term being the planet's orbital inertia. ``force`` is the
-    magnitude of the transverse bearing force (N).
+    ``force`` is the magnitude of the transverse bearing force (N).
     """
 
     def __init__(self, name: str, r_carrier: float, m_planet: float = 0.0):
@@ -274,14 +263,15 @@ class PlanetBearing(Block):
         self.r_carrier = r_carrier
         super().__init__(name, m_planet=m_planet)
 
+    def flanges(self):
+        return [Flange("carrier", "the carrier the pin sits on")]
+
     def parameters(self):
         return [Parameter("m_planet", 0.0, "kg", 0.0, 1e3, "planet mass (orbital inertia)")]
 
     def inputs(self):
-        ports = []
-        for m in ("sp", "rp"):
-            ports += [Port(f"{m}_F_t", "N"), Port(f"{m}_F_r", "N"), Port(f"{m}_F_a", "N")]
-        return ports + [Port("carrier_accel", "rad/s^2")]
+        return [Port(f"{m}_{c}", "N", doc=f"{c} force of the {m} mesh on the planet")
+                for m in ("sp", "rp") for c in ("F_t", "F_r", "F_a")]
 
     def outputs(self):
         return [
@@ -289,41 +279,55 @@ class PlanetBearing(Block):
             Port("F_radial", "N", doc="radial force (outward) of the planet on its pin"),
             Port("F_axial", "N", doc="axial force on the pin"),
             Port("force", "N", doc="magnitude of the transverse bearing force"),
-            Port("carrier_torque", "N m", doc="torque of this planet on the carrier"),
         ]
 
     def equations(self, s: Symbols) -> Equations:
         u = s.u
         Ft = u["sp_F_t"] + u["rp_F_t"]
         Fr = u["sp_F_r"] + u["rp_F_r"]
-        rc = self.r_carrier
-        return Equations(out={
+        return Equations(inertia={"carrier": s.p["m_planet"] * self.r_carrier**2}, out={
             "F_tangential": Ft,
             "F_radial": Fr,
             "F_axial": u["sp_F_a"] - u["rp_F_a"],
             "force": ca.sqrt(Ft**2 + Fr**2),
-            "carrier_torque": rc * Ft - s.p["m_planet"] * rc**2 * u["carrier_accel"],
         })
 
 
-class DynamicPlanetaryGear:
-    """Elastic planetary gear: one :class:`~workbench.components.mesh.GearMesh` per tooth mesh.
+class MemberTorques(Block):
+    """Sums the torques of a gear's elements on each central member (signal block, N m)."""
 
-    Builds the blocks ``mesh.sp1`` … ``mesh.spN`` (sun–planet),
-    ``mesh.rp1`` … ``mesh.rpN`` (ring–planet) and ``bearing.planet1`` … and
-    wires them to the body blocks with :meth:`connect`, exactly where the
-    :class:`IdealPlanetaryGear` would go (same bodies, same roles).
+    def inputs(self):
+        return [Port(m, "N m", many=True, doc=f"torques on the {m}") for m in MEMBERS]
+
+    def outputs(self):
+        return [Port(f"{m}_torque", "N m", doc=f"torque of the gear on the {m}") for m in MEMBERS]
+
+    def equations(self, s: Symbols) -> Equations:
+        return Equations(out={f"{m}_torque": s.u[m] + 0 * s.t for m in MEMBERS})
+
+
+class DynamicPlanetaryGear(Composite):
+    """Elastic planetary gear: one :class:`~workbench.components.mesh.GearMesh` per tooth mesh (a composite).
+
+    Flanges ``sun``, ``ring``, ``carrier``; members (names after the gear's):
+    the planets ``planet1`` … (:class:`~workbench.components.mechanics.Inertia`,
+    tagged ``"planet"``), the meshes ``sp1`` … (sun–planet) and ``rp1`` …
+    (ring–planet), the pins ``bearing1`` … (:class:`PlanetBearing`: the
+    planets' orbital mass and bearing forces) and ``torques``
+    (:class:`MemberTorques`). Outputs ``sun_torque``, ``ring_torque``,
+    ``carrier_torque`` (N m, of the gear on each member), as the ideal gear's.
 
     Parameters
     ----------
+    name : str
     pair_sp, pair_rp : GearPair
         Sun–planet and planet–ring geometry (e.g. from
         :func:`~workbench.components.gear_geometry.planetary_pairs`).
     n_planets : int
     table_sp, table_rp : MeshStiffnessTable
         Stiffness along the normal line of action, N/m.
-    J_sun, J_ring, J_planet : float
-        Inertias, kg m² (reference masses of the mesh damping).
+    J_planet : float
+        Inertia of one planet about its axis, kg m².
     m_planet : float
         Planet mass, kg.
     phasing : str
@@ -333,21 +337,28 @@ class DynamicPlanetaryGear:
         for assembly).
     tangential_errors, radial_errors : list of float, optional
         Pin position errors per planet, m (see :func:`position_error_offsets`).
-    load_signal : (str, float), optional
-        Key the stiffness tables by ``gain · signal`` instead of each mesh's
-        own filtered force, e.g. ``("pmsm.torque", 1 / (N r_b,ring cos β_b))``
-        (the paper's likely keying by a machine torque).
+    load_key_gain : float, optional
+        Key the stiffness tables by ``gain · load_key_signal`` (an exported
+        input, unit ``load_key_unit``) instead of each mesh's own force, e.g.
+        a machine torque through ``1 / (N r_b,ring cos β_b)``.
+    load_key_unit : str
+        Unit of the key signal (gain in N per that unit).
+    planet_angle_scale, planet_speed_scale : float
+        Nominal planet angle (rad) and speed (rad/s) for the solver.
     mesh_options : dict
         Further :class:`GearMesh` keyword arguments (D, backlash, scale, …).
     """
 
-    def __init__(self, pair_sp, pair_rp, n_planets: int, table_sp, table_rp, *, J_sun: float, J_ring: float,
-                 J_planet: float, m_planet: float = 0.0, phasing: str = "in-phase", planet_angles=None,
-                 tangential_errors=None, radial_errors=None, load_signal: tuple[str, float] | None = None,
+    def __init__(self, name: str, pair_sp, pair_rp, n_planets: int, table_sp, table_rp, *, J_planet: float,
+                 m_planet: float = 0.0, phasing: str = "in-phase", planet_angles=None,
+                 tangential_errors=None, radial_errors=None, load_key_gain: float | None = None,
+                 load_key_unit: str = "N m", planet_angle_scale: float = 1.0e3, planet_speed_scale: float = 1.0e3,
                  **mesh_options):
+        from workbench.components.mechanics import Inertia
         from workbench.components.mesh import GearMesh
         from workbench.control.basic import Gain
 
+        super().__init__(name)
         z_s, z_p, z_r = pair_sp.z1, pair_sp.z2, pair_rp.z2
         check_planetary_teeth(z_s, z_p, z_r, n_planets if planet_angles is None else None)
         angles = equal_planet_angles(n_planets) if planet_angles is None else list(planet_angles)
@@ -365,46 +376,57 @@ class DynamicPlanetaryGear:
             if len(v) != n_planets:
                 raise InputError(field, f"expected {n_planets} values (one per planet, m), got {len(v)}")
             errs[field] = v
-        own = load_signal is None
-        self.load_signal = load_signal
-        self.blocks: list[Block] = []
+        own = load_key_gain is None
+        self.load_key_gain, self._key_unit = load_key_gain, load_key_unit
+        self._members: list[Block] = [
+            Inertia(f"{name}.{p}", J_planet, angle_scale=planet_angle_scale, speed_scale=planet_speed_scale, tags=("planet",))
+            for p in self.planets]
         for k, p in enumerate(self.planets):
             off_sp, off_rp = position_error_offsets(pair_sp, pair_rp, errs["tangential_errors"][k], errs["radial_errors"][k])
-            self.blocks += [
-                GearMesh(f"mesh.sp{k + 1}", pair_sp, table_sp, J_sun, J_planet, phase=self.phase_sp[k],
-                         offset=off_sp, own_load_key=own, **mesh_options),
-                GearMesh(f"mesh.rp{k + 1}", pair_rp, table_rp, J_ring, J_planet, phase=self.phase_rp[k],
-                         offset=off_rp, own_load_key=own, **mesh_options),
-                PlanetBearing(f"bearing.{p}", self.r_carrier, m_planet),
+            self._members += [
+                GearMesh(f"{name}.sp{k + 1}", pair_sp, table_sp, phase=self.phase_sp[k], offset=off_sp,
+                         own_load_key=own, **mesh_options),
+                GearMesh(f"{name}.rp{k + 1}", pair_rp, table_rp, phase=self.phase_rp[k], offset=off_rp,
+                         own_load_key=own, **mesh_options),
+                PlanetBearing(f"{name}.bearing{k + 1}", self.r_carrier, m_planet),
             ]
+        self._members.append(MemberTorques(f"{name}.torques"))
         if not own:
-            self.blocks.append(Gain("mesh.load_key", load_signal[1], unit_out="N"))
+            self._members.append(Gain(f"{name}.load_key", load_key_gain, unit_in=load_key_unit, unit_out="N"))
 
     @property
     def meshes(self) -> list[str]:
         """Names of the mesh blocks (sun–planet first, per planet)."""
-        return [b.name for b in self.blocks if b.name.startswith("mesh.") and b.name != "mesh.load_key"]
+        return [f"{self.name}.{side}{k + 1}" for k in range(self.n_planets) for side in ("sp", "rp")]
 
-    def connect(self, bodies: dict[str, Block]) -> list[tuple[str, str]]:
-        """Connections to the bodies (roles ``sun``, ``ring``, ``carrier``, ``planet1`` …)."""
-        car = bodies["carrier"]
+    def members(self):
+        return list(self._members)
+
+    def flanges(self):
+        return [Flange(m, f"the {m}") for m in MEMBERS]
+
+    def inputs(self):
+        if self.load_key_gain is None:
+            return []
+        return [Port("load_key_signal", self._key_unit, doc="signal the stiffness tables are keyed by (through the gain)")]
+
+    def outputs(self):
+        return [Port(f"{m}_torque", "N m", doc=f"torque of the gear on the {m}") for m in MEMBERS]
+
+    def connections(self):
+        n = self.name
         conns = []
         for k, p in enumerate(self.planets):
-            planet = bodies[p]
-            for mesh, wheel in ((f"mesh.sp{k + 1}", bodies["sun"]), (f"mesh.rp{k + 1}", bodies["ring"])):
-                conns += [
-                    (f"{wheel.name}.speed", f"{mesh}.wheel_speed"), (f"{wheel.name}.angle", f"{mesh}.wheel_angle"),
-                    (f"{planet.name}.speed", f"{mesh}.planet_speed"),
-                    (f"{car.name}.speed", f"{mesh}.carrier_speed"), (f"{car.name}.angle", f"{mesh}.carrier_angle"),
-                    (f"{mesh}.wheel_torque", f"{wheel.name}.{wheel.torque_input}"),
-                    (f"{mesh}.planet_torque", f"{planet.name}.{planet.torque_input}"),
-                ]
-                if self.load_signal is not None:
-                    conns.append(("mesh.load_key.y", f"{mesh}.load_key"))
-                side = mesh.split(".")[1][:2]  # "sp" or "rp"
-                conns += [(f"{mesh}.{f}", f"bearing.{p}.{side}_{f}") for f in ("F_t", "F_r", "F_a")]
-            conns += [(f"{car.name}.accel", f"bearing.{p}.carrier_accel"),
-                      (f"bearing.{p}.carrier_torque", f"{car.name}.{car.torque_input}")]
-        if self.load_signal is not None:
-            conns.append((self.load_signal[0], "mesh.load_key.u"))
+            for side, wheel in (("sp", "sun"), ("rp", "ring")):
+                mesh = f"{n}.{side}{k + 1}"
+                conns += [(f"{n}.{wheel}", f"{mesh}.wheel"), (f"{n}.{p}.flange", f"{mesh}.planet"),
+                          (f"{n}.carrier", f"{mesh}.carrier")]
+                conns += [(f"{mesh}.{f}", f"{n}.bearing{k + 1}.{side}_{f}") for f in ("F_t", "F_r", "F_a")]
+                conns += [(f"{mesh}.wheel_torque", f"{n}.torques.{wheel}"), (f"{mesh}.carrier_torque", f"{n}.torques.carrier")]
+                if self.load_key_gain is not None:
+                    conns.append((f"{n}.load_key.y", f"{mesh}.load_key"))
+            conns.append((f"{n}.carrier", f"{n}.bearing{k + 1}.carrier"))
+        conns += [(f"{n}.torques.{m}_torque", f"{n}.{m}_torque") for m in MEMBERS]
+        if self.load_key_gain is not None:
+            conns.append((f"{n}.load_key_signal", f"{n}.load_key.u"))
         return conns

@@ -1,15 +1,15 @@
 r"""PMSM, extended dq (edq) model, voltage driven (paper Sec. 3, eqs. 5-7).
 
 The machine is read from flux-linkage and torque tables over (i_d, i_q, theta)
-(:class:`~workbench.maps.pmsm_maps.PmsmMaps`, FEM or synthetic) and the
+(:class:`~workbench.maps.pmsm.PmsmMaps`, FEM or synthetic) and the
 precomputed partials of the flux linkages, so saturation, cross saturation and
 slotting (6k-th harmonics, cogging) enter without any analytic machine law.
 
 Frame and angles
 ----------------
 Amplitude-invariant Park transform in the rotor frame; the d axis lies on the
-magnet flux when the mechanical rotor angle ``theta`` (the input ``angle``, the
-angle of the body the rotor sits on, e.g. ``ring.angle``) is 0. The electrical
+magnet flux when the mechanical rotor angle ``theta`` (the angle of the flange
+``rotor``, the node of the body the rotor sits on) is 0. The electrical
 angle is ``p * theta``; the maps wrap theta into their period themselves, so the
 input may be any (large, negative) angle. ``omega`` is the mechanical speed of
 that body (rad/s), ``omega_el = p * omega``.
@@ -28,9 +28,10 @@ Equations (SI)::
     power_mech  = torque * omega             W, mechanical power delivered to the rotor body
 
 Sign convention: motor convention, in the drivetrain's common positive sense of
-rotation. ``torque`` is the air-gap torque acting ON the rotor body, positive in
-the positive sense (connect it to ``ring.torque``); ``power_el > 0`` means the
-machine draws power from the inverter. Energy balance::
+rotation. ``torque`` is the air-gap torque the machine applies to the body at its
+``rotor`` flange, positive in the positive sense; ``power_el > 0`` means the
+machine draws power from the inverter (connector ``ac``: the inverter imposes
+``u_d, u_q``, the machine its currents ``i_d, i_q``). Energy balance::
 
     power_el = copper_loss + d(magnetic_energy)/dt + power_mech
 
@@ -40,9 +41,6 @@ brakes the ring and works as a generator (``power_el`` < 0, it feeds the DC
 link). Its q current is then positive (torque positive) while the back EMF
 ``omega_el psi_d`` is negative.
 
-Block name: call the block ``"pmsm"`` so that its ``torque`` output is
-``pmsm.torque`` -- the same name as the ideal
-:class:`~workbench.components.mechanics.TorqueActuator` it replaces.
 """
 
 from __future__ import annotations
@@ -51,9 +49,9 @@ import math
 
 import casadi as ca
 
-from workbench.block import Block, Equations, Parameter, Port, Symbols, Variable
+from workbench.block import Block, Body, Equations, Flange, Parameter, Port, Storage, Symbols, Variable, dq_port
 from workbench.errors import InputError
-from workbench.maps.pmsm_maps import PmsmMaps
+from workbench.maps.pmsm import PmsmMaps
 
 
 class PmsmEdq(Block):
@@ -61,14 +59,17 @@ class PmsmEdq(Block):
 
     States: ``i_d``, ``i_q`` (A, scale ``current_scale``).
 
-    Inputs: ``u_d``, ``u_q`` (V, rotor-frame voltages from the inverter),
-    ``angle`` (rad, mechanical rotor angle), ``speed`` (rad/s, mechanical).
+    Flange ``rotor`` (the body the rotor sits on; with ``J_rotor > 0`` the
+    rotor is a body of the machine, ``<name>.rotor``). Connector ``ac``
+    (:func:`~workbench.block.dq_port`): inputs ``u_d``, ``u_q`` (V,
+    rotor-frame voltages from the inverter), currents ``i_d``, ``i_q``.
 
     Parameters (symbolic): ``R_s`` (Ohm, phase resistance).
 
     Outputs: ``torque`` (N m, on the rotor), ``psi_d``, ``psi_q`` (Wb),
     ``power_el`` (W, into the machine), ``copper_loss`` (W), ``power_mech``
-    (W, to the rotor body), ``theta_el`` (rad, electrical angle wrapped into
+    (W, to the rotor body), ``speed`` (rad/s, of the rotor, for a speed
+    measurement), ``theta_el`` (rad, electrical angle wrapped into
     [0, 2 pi)), ``current`` (A, |i| peak), ``magnetic_energy`` (J, only if a
     ``magnetic_energy`` function is given), ``clamp_id``, ``clamp_iq``
     (A, >= 0, how far the current lies outside the map grid; kind ``"clamp"``,
@@ -86,14 +87,17 @@ class PmsmEdq(Block):
         Interpolation of the tables (see :meth:`PmsmMaps.casadi`).
     magnetic_energy : casadi.Function, optional
         ``(i_d, i_q, theta) -> W`` stored magnetic energy in J (e.g.
-        :func:`~workbench.maps.pmsm_maps.synthetic_coenergy`, output
+        :func:`~workbench.maps.pmsm.synthetic_coenergy`, output
         ``W_mag``); tables alone do not define it.
     current_scale : float
         Nominal current for the solver's error control, A.
+    J_rotor : float
+        Rotor inertia, kg m² (0: the rotor's inertia is part of the body it
+        is connected to).
     """
 
-    def __init__(self, name: str, maps: PmsmMaps, R_s: float = 10e-3, *, method: str = "bspline",
-                 magnetic_energy: ca.Function | None = None, current_scale: float = 100.0):
+    def __init__(self, name: str, maps: PmsmMaps, R_s: float, *, method: str = "bspline",
+                 magnetic_energy: ca.Function | None = None, current_scale: float = 100.0, J_rotor: float = 0.0):
         if not isinstance(maps, PmsmMaps):
             raise InputError(f"{name}.maps", f"expected a PmsmMaps, got {type(maps).__name__}")
         if method not in ("bspline", "linear"):
@@ -102,11 +106,14 @@ class PmsmEdq(Block):
             raise InputError(f"{name}.magnetic_energy", "expected a casadi.Function (i_d, i_q, theta) -> W_mag")
         if not current_scale > 0:
             raise InputError(f"{name}.current_scale", f"must be > 0 A, got {current_scale!r}")
+        if not J_rotor >= 0:
+            raise InputError(f"{name}.J_rotor", f"rotor inertia must be >= 0 kg m², got {J_rotor!r}")
         self.maps = maps
         self.method = method
         self.magnetic_energy = magnetic_energy
         self._iscale = float(current_scale)
-        super().__init__(name, R_s=R_s)
+        self._has_rotor = J_rotor > 0
+        super().__init__(name, R_s=R_s, **({"J_rotor": J_rotor} if self._has_rotor else {}))
 
     @property
     def pole_pairs(self) -> int:
@@ -114,19 +121,32 @@ class PmsmEdq(Block):
 
     def states(self):
         return [
-            Variable("i_d", "A", 0.0, self._iscale, "d-axis current (rotor frame, amplitude invariant)"),
-            Variable("i_q", "A", 0.0, self._iscale, "q-axis current"),
+            Variable("i_d", "A", 0.0, self._iscale, "d-axis current (rotor frame, amplitude invariant)", kind="electrical"),
+            Variable("i_q", "A", 0.0, self._iscale, "q-axis current", kind="electrical"),
         ]
 
     def parameters(self):
-        return [Parameter("R_s", 10e-3, "Ohm", 0.0, 1e3, "phase resistance")]
+        prm = [Parameter("R_s", 10e-3, "Ohm", 0.0, 1e3, "phase resistance")]
+        if self._has_rotor:
+            prm.append(Parameter("J_rotor", 1e-3, "kg m^2", 1e-12, 1e3, "rotor inertia"))
+        return prm
+
+    def flanges(self):
+        return [Flange("rotor", "the rotor (d axis on the magnet at angle 0)")]
+
+    def bodies(self):
+        return [Body("rotor", f"{self.name}.rotor")] if self._has_rotor else []
+
+    def connectors(self):
+        return [dq_port("ac", imposes="current")]
+
+    def storages(self):
+        return [Storage("magnetic", currents=("i_d", "i_q"), fluxes=("psi_d", "psi_q"), factor=1.5)]
 
     def inputs(self):
         return [
             Port("u_d", "V", doc="d-axis voltage (rotor frame)"),
             Port("u_q", "V", doc="q-axis voltage (rotor frame)"),
-            Port("angle", "rad", doc="mechanical rotor angle (d axis on the magnet at 0)"),
-            Port("speed", "rad/s", doc="mechanical rotor speed"),
         ]
 
     def outputs(self):
@@ -137,6 +157,7 @@ class PmsmEdq(Block):
             Port("power_el", "W", doc="electrical power into the machine, 1.5 (u_d i_d + u_q i_q)"),
             Port("copper_loss", "W", doc="stator copper loss 1.5 R (i_d^2 + i_q^2)"),
             Port("power_mech", "W", doc="mechanical power to the rotor body, torque * speed"),
+            Port("speed", "rad/s", doc="rotor speed (the measurement a speed or torque controller reads)"),
             Port("theta_el", "rad", doc="electrical angle p*angle wrapped into [0, 2 pi)"),
             Port("current", "A", doc="current space-vector magnitude (phase peak)"),
         ]
@@ -151,7 +172,8 @@ class PmsmEdq(Block):
     def equations(self, s: Symbols) -> Equations:
         i_d, i_q = s.x["i_d"], s.x["i_q"]
         u_d, u_q = s.u["u_d"], s.u["u_q"]
-        theta, w = s.u["angle"], s.u["speed"]
+        rotor = s.flange("rotor")
+        theta, w = rotor.angle, rotor.speed
         R = s.p["R_s"]
         p = self.pole_pairs
         w_el = p * w
@@ -175,6 +197,7 @@ class PmsmEdq(Block):
             "power_el": 1.5 * (u_d * i_d + u_q * i_q),
             "copper_loss": 1.5 * R * (i_d**2 + i_q**2),
             "power_mech": T * w,
+            "speed": w + 0 * s.t,
             "theta_el": th_el,
             "current": ca.sqrt(i_d**2 + i_q**2),
             "clamp_id": ca.fabs(m["clamp_id"]),
@@ -186,29 +209,5 @@ class PmsmEdq(Block):
             res = f(i_d, i_q, theta)
             res = res if isinstance(res, (list, tuple)) else [res]
             out["magnetic_energy"] = res[names.index("W_mag")] if "W_mag" in names else res[0]
-        return Equations(ode={"i_d": did, "i_q": diq}, out=out)
-
-
-def pmsm_connections(machine: str, body: str, inverter: str | None = None, control: str | None = None,
-                     body_torque: str = "torque") -> list[tuple[str, str]]:
-    """Standard wiring of a PMSM to its rotor body (and optionally inverter and current control).
-
-    ``body.angle``/``body.speed`` -> machine, ``machine.torque`` -> ``body.<body_torque>``
-    (``"torque"`` for an Inertia, ``"torque_in"`` for a MotionTarget);
-    with ``inverter``: ``inverter.u_d/u_q`` -> machine, machine currents -> inverter;
-    with ``control``: measured currents and speed -> control, and (without an
-    inverter) ``control.u_d/u_q`` straight to the machine, else to the inverter's
-    ``u_d_ref/u_q_ref``.
-    """
-    c = [(f"{body}.angle", f"{machine}.angle"), (f"{body}.speed", f"{machine}.speed"),
-         (f"{machine}.torque", f"{body}.{body_torque}")]
-    if control is not None:
-        c += [(f"{machine}.i_d", f"{control}.i_d"), (f"{machine}.i_q", f"{control}.i_q"), (f"{body}.speed", f"{control}.speed")]
-    if inverter is not None:
-        c += [(f"{inverter}.u_d", f"{machine}.u_d"), (f"{inverter}.u_q", f"{machine}.u_q"),
-              (f"{machine}.i_d", f"{inverter}.i_d"), (f"{machine}.i_q", f"{inverter}.i_q")]
-        if control is not None:
-            c += [(f"{control}.u_d", f"{inverter}.u_d_ref"), (f"{control}.u_q", f"{inverter}.u_q_ref")]
-    elif control is not None:
-        c += [(f"{control}.u_d", f"{machine}.u_d"), (f"{control}.u_q", f"{machine}.u_q")]
-    return c
+        inertia = {"rotor": s.p["J_rotor"]} if self._has_rotor else {}
+        return Equations(ode={"i_d": did, "i_q": diq}, out=out, torque={"rotor": -T}, inertia=inertia)

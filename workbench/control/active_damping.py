@@ -40,14 +40,18 @@ class ActiveDamping(Block):
         High-pass corner, Hz (> 0).
     speed_scale : float
         Nominal speed magnitude for the filter state's scaling, rad/s.
+    digital : bool
+        Runs sampled with the drive's digital control.
     """
 
-    def __init__(self, name: str, K: float = 0.0, f_hp: float = 100.0, *, speed_scale: float = 250.0):
+    def __init__(self, name: str, K: float = 0.0, f_hp: float = 100.0, *, speed_scale: float = 250.0,
+                 digital: bool = False):
         self._speed_scale = speed_scale
+        self.digital = bool(digital)
         super().__init__(name, K=K, f_hp=f_hp)
 
     def states(self):
-        return [Variable("x_lp", "rad/s", 0.0, self._speed_scale, "low-passed speed (the high-pass is speed - x_lp)")]
+        return [Variable("x_lp", "rad/s", 0.0, self._speed_scale, "low-passed speed (the high-pass is speed - x_lp)", kind="control")]
 
     def parameters(self):
         return [

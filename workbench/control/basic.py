@@ -32,3 +32,24 @@ class Gain(Block):
 
     def equations(self, s: Symbols) -> Equations:
         return Equations(out={"y": s.p["k"] * s.u["u"]})
+
+
+class Input(Block):
+    """An external input of the system as a block: its input ``value`` is given to the run, its output ``y`` wired on.
+
+    ``Input("load", "N m")`` makes ``load.value`` a system input (set with
+    ``simulate(..., inputs={"load.value": ...})``, default ``default``).
+    """
+
+    def __init__(self, name: str, unit: str = "1", default: float = 0.0, doc: str = ""):
+        self._port = Port("value", unit, default, doc=doc or "external input", external=True)
+        super().__init__(name)
+
+    def inputs(self):
+        return [self._port]
+
+    def outputs(self):
+        return [Port("y", self._port.unit, doc="the input's value")]
+
+    def equations(self, s: Symbols) -> Equations:
+        return Equations(out={"y": s.u["value"] + 0 * s.t})

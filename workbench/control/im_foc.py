@@ -74,7 +74,7 @@ class InductionFocDesign:
     speed_kp, speed_ki : float
         Speed PI gains [N m s/rad], [N m/rad].
     torque_max : float
-        Torque limit [N m] (paper 10.5).
+        Torque limit [N m].
     t_mag : float
         Magnetising ramp time from t = 0 [s].
     w_fw : float
@@ -87,11 +87,11 @@ class InductionFocDesign:
         Period of the later sampled implementation for the stability check [s].
     """
 
-    machine: InductionMachineParams = InductionMachineParams()
-    current_bandwidth: float = 2.0 * math.pi * 400.0
-    speed_kp: float = 1.0
-    speed_ki: float = 20.0
-    torque_max: float = 10.5
+    machine: InductionMachineParams
+    current_bandwidth: float
+    speed_kp: float
+    speed_ki: float
+    torque_max: float
     t_mag: float = 0.1
     w_fw: float = math.inf
     psi_min: float = 1e-3
@@ -199,7 +199,7 @@ class InductionFoc(Block):
 
     Inputs: ``speed_ref`` (rad/s, mechanical; e.g. a
     :class:`~workbench.control.references.SpeedRamp`), ``speed`` (rad/s),
-    ``i_d``, ``i_q`` (A, measured, in the output frame), ``u_dc`` (V, default 48),
+    ``i_d``, ``i_q`` (A, measured, in the output frame), ``u_dc`` (V, DC link),
     and with ``speed_control=False`` ``torque_ref`` (N m) instead of the speed PI.
 
     Parameters (symbolic): ``speed_kp``, ``speed_ki``, ``torque_max``, ``kp``, ``ki``.
@@ -215,26 +215,29 @@ class InductionFoc(Block):
     design : InductionFocDesign
     frame : {"flux", "stationary"}
     speed_control : bool
+    digital : bool
+        The controller runs sampled (with the sampled-data backend and
+        sample-and-holds on its commands).
     """
 
-    def __init__(self, name: str, design: InductionFocDesign = InductionFocDesign(), *, frame: str = "flux",
-                 speed_control: bool = True):
+    def __init__(self, name: str, design: InductionFocDesign, *, frame: str = "flux",
+                 speed_control: bool = True, digital: bool = False):
         if not isinstance(design, InductionFocDesign):
             raise InputError(f"{name}.design", f"expected an InductionFocDesign, got {type(design).__name__}")
         if frame not in FRAMES:
             raise InputError(f"{name}.frame", f"must be one of {FRAMES}, got {frame!r}")
-        self.design, self.frame, self.speed_control = design, frame, bool(speed_control)
+        self.design, self.frame, self.speed_control, self.digital = design, frame, bool(speed_control), bool(digital)
         g = design.gains()
         super().__init__(name, speed_kp=g["speed_kp"], speed_ki=g["speed_ki"], torque_max=g["torque_max"],
                          kp=g["kp"], ki=g["ki"])
 
     def states(self):
         return [
-            Variable("x_w", "N m", 0.0, 10.0, "speed PI integrator"),
-            Variable("psi_hat", "Wb", 0.0, 0.01, "observed rotor flux magnitude"),
-            Variable("angle", "rad", 0.0, 1e3, "observed rotor-flux angle (electrical)"),
-            Variable("x_d", "V", 0.0, 1.0, "d current PI integrator"),
-            Variable("x_q", "V", 0.0, 1.0, "q current PI integrator"),
+            Variable("x_w", "N m", 0.0, 10.0, "speed PI integrator", kind="control"),
+            Variable("psi_hat", "Wb", 0.0, 0.01, "observed rotor flux magnitude", kind="control"),
+            Variable("angle", "rad", 0.0, 1e3, "observed rotor-flux angle (electrical)", kind="control"),
+            Variable("x_d", "V", 0.0, 1.0, "d current PI integrator", kind="control"),
+            Variable("x_q", "V", 0.0, 1.0, "q current PI integrator", kind="control"),
         ]
 
     def parameters(self):
@@ -252,7 +255,7 @@ class InductionFoc(Block):
             Port("speed", "rad/s", doc="measured rotor speed (mechanical)"),
             Port("i_d", "A", doc="measured stator current, d (output frame)"),
             Port("i_q", "A", doc="measured stator current, q (output frame)"),
-            Port("u_dc", "V", 48.0, doc="DC-link voltage"),
+            Port("u_dc", "V", doc="DC-link voltage (measured)"),
         ]
         if not self.speed_control:
             ports.append(Port("torque_ref", "N m", doc="torque reference (speed PI bypassed)"))
@@ -293,23 +296,3 @@ class InductionFoc(Block):
             out={"u_d": u_d, "u_q": u_q, "frame_speed": w_k, "torque_ref": r["torque_ref"], "flux_ref": r["flux_ref"],
                  "i_d_ref": r["i_d_ref"], "i_q_ref": r["i_q_ref"], "slip_speed": r["w_slip"], "modulation": r["modulation"]},
         )
-
-
-def im_foc_connections(control: str, machine: str, body: str, reference: str | None = None,
-                       inverter: str | None = None) -> list[tuple[str, str]]:
-    """Wiring of FOC, machine and rotor body (and optional speed reference and inverter).
-
-    The machine torque goes to ``body.torque`` (an Inertia).
-    """
-    c = [(f"{machine}.i_d", f"{control}.i_d"), (f"{machine}.i_q", f"{control}.i_q"),
-         (f"{body}.speed", f"{control}.speed"), (f"{body}.speed", f"{machine}.speed"),
-         (f"{control}.frame_speed", f"{machine}.frame_speed"), (f"{machine}.torque", f"{body}.torque")]
-    if reference is not None:
-        c.append((f"{reference}.speed", f"{control}.speed_ref"))
-    if inverter is None:
-        c += [(f"{control}.u_d", f"{machine}.u_d"), (f"{control}.u_q", f"{machine}.u_q")]
-    else:
-        c += [(f"{control}.u_d", f"{inverter}.u_d_ref"), (f"{control}.u_q", f"{inverter}.u_q_ref"),
-              (f"{inverter}.u_d", f"{machine}.u_d"), (f"{inverter}.u_q", f"{machine}.u_q"),
-              (f"{machine}.i_d", f"{inverter}.i_d"), (f"{machine}.i_q", f"{inverter}.i_q")]
-    return c

@@ -46,7 +46,7 @@ class SpeedPI(Block):
         super().__init__(name, kp=kp, ki=ki, torque_max=torque_max, t_aw=t_aw)
 
     def states(self):
-        return [Variable("integral", "N m", 0.0, 10.0, "integrator state of the PI")]
+        return [Variable("integral", "N m", 0.0, 10.0, "integrator state of the PI", kind="control")]
 
     def parameters(self):
         return [

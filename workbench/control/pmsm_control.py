@@ -315,7 +315,7 @@ class PmsmTorqueControl(Block):
     States: ``x_d``, ``x_q`` (V, PI integrators).
 
     Inputs: ``torque_ref`` (N m), ``i_d``, ``i_q`` (A, measured), ``speed``
-    (rad/s, mechanical), ``u_dc`` (V, DC link; default 48 V when unconnected).
+    (rad/s, mechanical), ``u_dc`` (V, DC link).
 
     Parameters (symbolic, tunable without rebuild; defaults from the design):
     ``kp_d``, ``kp_q`` (V/A), ``ki_d``, ``ki_q`` (V/(A s)), ``t_aw`` (s). The
@@ -329,17 +329,22 @@ class PmsmTorqueControl(Block):
     ----------
     name : str
     design : PmsmCurrentControlDesign
+    digital : bool
+        The controller runs sampled (with the sampled-data backend and
+        sample-and-holds on its commands).
     """
 
-    def __init__(self, name: str, design: PmsmCurrentControlDesign):
+    def __init__(self, name: str, design: PmsmCurrentControlDesign, *, digital: bool = False):
         if not isinstance(design, PmsmCurrentControlDesign):
             raise InputError(f"{name}.design", f"expected a PmsmCurrentControlDesign, got {type(design).__name__}")
         self.design = design
+        self.digital = bool(digital)
         g = design.gains()
         super().__init__(name, **{k: g[k] for k in (*GAIN_NAMES, "t_aw")})
 
     def states(self):
-        return [Variable("x_d", "V", 0.0, 10.0, "d-axis PI integrator"), Variable("x_q", "V", 0.0, 10.0, "q-axis PI integrator")]
+        return [Variable("x_d", "V", 0.0, 10.0, "d-axis PI integrator", kind="control"),
+                Variable("x_q", "V", 0.0, 10.0, "q-axis PI integrator", kind="control")]
 
     def parameters(self):
         return [
@@ -356,7 +361,7 @@ class PmsmTorqueControl(Block):
             Port("i_d", "A", doc="measured d current"),
             Port("i_q", "A", doc="measured q current"),
             Port("speed", "rad/s", doc="mechanical rotor speed"),
-            Port("u_dc", "V", 48.0, doc="DC-link voltage"),
+            Port("u_dc", "V", doc="DC-link voltage (measured)"),
         ]
 
     def outputs(self):

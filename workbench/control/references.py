@@ -47,3 +47,27 @@ class SpeedRamp(Block):
     def end_time(self) -> float:
         """Time (s) at which the ramp reaches its target (from the default parameters)."""
         return self.value("t_start") + abs(self.value("target")) / self.value("slope")
+
+
+class TorqueReference(Block):
+    """Torque reference that ramps linearly from 0 to ``torque`` in ``rise_time``, then holds (a signal)::
+
+        T_ref(t) = torque · min(t / rise_time, 1)        (N m)
+    """
+
+    def __init__(self, name: str, torque: float, rise_time: float):
+        if not rise_time > 0:
+            raise InputError(f"{name}.rise_time", f"rise time must be > 0 s, got {rise_time!r}")
+        super().__init__(name, torque=torque, rise_time=rise_time)
+
+    def parameters(self):
+        return [
+            Parameter("torque", 0.0, "N m", doc="final torque"),
+            Parameter("rise_time", 0.2, "s", 1e-9, 1e6, "time to reach the final torque"),
+        ]
+
+    def outputs(self):
+        return [Port("torque", "N m", doc="torque reference")]
+
+    def equations(self, s: Symbols) -> Equations:
+        return Equations(out={"torque": s.p["torque"] * ca.fmin(ca.fmax(s.t / s.p["rise_time"], 0.0), 1.0)})

@@ -137,10 +137,17 @@ def basic_rack_factor(alpha_n: float, dedendum: float = 1.25) -> float:
     return (1.0 + 0.5 * (1.2 - dedendum)) * (1.0 - 0.02 * (20.0 - alpha_deg))
 
 
-def low_load_factor(line_load: float, floor: float = 1.0e3) -> float:
-    """ISO 6336-1 low-load factor on the stiffness [-].
+ISO_LOAD_EXPONENT = 0.25
+"""ISO 6336-1's exponent of the low-load law."""
 
-    ``(w / 100 N/mm)^0.25`` for ``w = F_t K_A / b < 100 N/mm``, else 1.
+
+def low_load_factor(line_load: float, floor: float = 1.0e3, exponent=ISO_LOAD_EXPONENT):
+    """Low-load factor on the stiffness [-]: ``min(1, (max(w, floor) / 100 N/mm)^a)``.
+
+    ISO 6336-1 gives ``a = 0.25`` for ``w = F_t K_A / b < 100 N/mm``; a
+    calibration may free ``a`` (a measured map's steeper or flatter light-load
+    stiffness). ``exponent`` may be a CasADi symbol (the line load is a number),
+    so a calibration NLP can differentiate the law.
 
     Parameters
     ----------
@@ -149,14 +156,20 @@ def low_load_factor(line_load: float, floor: float = 1.0e3) -> float:
         reference circle).
     floor : float
         Smallest line load used in the law [N/m] (default 1 N/mm, factor
-        0.316). ISO gives no lower limit; without one the stiffness would
-        vanish at zero load, which no table or model can use. This floor is
-        an assumption of the workbench, not of ISO.
+        0.316 for ISO's exponent). ISO gives no lower limit; without one the
+        stiffness would vanish at zero load, which no table or model can use.
+        This floor is an assumption of the workbench, not of ISO.
+    exponent : float or casadi symbol
+        ``a`` (ISO: 0.25), in [0, 1).
     """
     if floor <= 0.0:
         raise InputError("line_load_floor", f"must be > 0 N/m, got {floor!r}")
+    if isinstance(exponent, (int, float)) and not 0.0 <= exponent < 1.0:
+        raise InputError("load_exponent", f"expected a number in [0, 1) (ISO: 0.25), got {exponent!r}")
     w = max(float(line_load), floor)
-    return min(1.0, (w / REFERENCE_LINE_LOAD) ** 0.25)
+    if w >= REFERENCE_LINE_LOAD:
+        return 1.0 + 0.0 * exponent
+    return (w / REFERENCE_LINE_LOAD) ** exponent
 
 
 def single_stiffness(pair: GearPair, *, C_M: float = MESH_STIFFNESS_CORRECTION, C_R: float = 1.0,
@@ -627,8 +640,8 @@ def _sampled_shape(angle: np.ndarray, pair: GearPair, tooth_profile, include_end
 def generate_mesh_stiffness(pair: GearPair, loads_N, n_angle: int = 256, *, application_factor: float = 1.0,
                             C_M: float = MESH_STIFFNESS_CORRECTION, C_R: float = 1.0, C_B: float | None = None,
                             dedendum: float = 1.25, tooth_profile: Callable | None = None,
-                            line_load_floor: float = 1.0e3, include_end_point: bool = True
-                            ) -> MeshStiffnessTable:
+                            line_load_floor: float = 1.0e3, load_exponent: float = ISO_LOAD_EXPONENT,
+                            include_end_point: bool = True) -> MeshStiffnessTable:
     """Mesh stiffness table over mesh phase and normal load from the gear geometry.
 
     ::
@@ -637,8 +650,8 @@ def generate_mesh_stiffness(pair: GearPair, loads_N, n_angle: int = 256, *, appl
 
     * ``c_gamma_alpha = c' (0.75 eps_alpha + 0.25)``, ``c'`` from ISO
       6336-1:2019 method B (:func:`single_stiffness`);
-    * ``f_low = (w / 100 N/mm)^0.25`` below 100 N/mm, 1 above
-      (:func:`low_load_factor`), with the line load
+    * ``f_low = (w / 100 N/mm)^a`` below 100 N/mm, 1 above (ISO: a = 0.25;
+      :func:`low_load_factor`), with the line load
       ``w = F_t K_A / b`` and ``F_t = F_N cos(alpha_n) cos(beta)``;
     * ``shape`` = contact-line length (:func:`stiffness_shape`) sampled on
       the angle grid and rescaled so that the mean of the *interpolated*
@@ -666,6 +679,8 @@ def generate_mesh_stiffness(pair: GearPair, loads_N, n_angle: int = 256, *, appl
     line_load_floor : float
         Smallest line load used in the low-load law [N/m] (see
         :func:`low_load_factor`).
+    load_exponent : float
+        Exponent ``a`` of the low-load law (ISO: 0.25).
     include_end_point : bool
         If True (default) the angle axis ends at 2 pi with the first row repeated.
     """
@@ -681,5 +696,5 @@ def generate_mesh_stiffness(pair: GearPair, loads_N, n_angle: int = 256, *, appl
     shape = _sampled_shape(angle, pair, tooth_profile, include_end_point)
     k_mean = total_stiffness(mesh_stiffness(pair, C_M=C_M, C_R=C_R, C_B=C_B, dedendum=dedendum), pair.b)
     line_load = tangential_load(load, pair) * application_factor / pair.b
-    f_low = np.array([low_load_factor(w, line_load_floor) for w in line_load])
+    f_low = np.array([low_load_factor(w, line_load_floor, float(load_exponent)) for w in line_load])
     return MeshStiffnessTable(angle, load, k_mean * np.outer(shape, f_low))

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from workbench.maps.pmsm_maps import PmsmMaps, torque_spectrum
+from workbench.maps.pmsm import PmsmMaps, torque_spectrum
 from workbench.units import rad_to_deg
 
 
@@ -70,7 +70,7 @@ def plot_torque_orders(maps: PmsmMaps, i_d: float, i_q: float, ax=None, *,
 
     Bars of single-sided peak amplitudes [N m] (or relative to the mean with
     ``relative=True``) over orders per revolution; the mean (order 0) is left out
-    unless ``include_mean``. See :func:`workbench.maps.pmsm_maps.torque_spectrum`.
+    unless ``include_mean``. See :func:`workbench.maps.pmsm.torque_spectrum`.
     """
     fig, ax = _axes(ax)
     orders, amp, _ = torque_spectrum(maps, i_d, i_q)

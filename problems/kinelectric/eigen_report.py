@@ -1,0 +1,293 @@
+"""The eigenfrequency report of the KinelectricDrive start-up: tables, figures and README (reports/kinelectric-eigen/)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from workbench.units import rad_s_to_rpm
+from linearize import linearize
+
+from problems.kinelectric.calibration import (
+    N_AVERAGE, WHEELS, linearize_at, model_frequency, paper_f0, reduced_model, stiffness_point,
+)
+from problems.kinelectric.stiffness import gear_pairs, key_gain
+
+ORDERS = (60.0, 95.0, 120.0, 190.0)
+"""Orders of the PMSM speed on the Campbell diagram (cogging/ripple 60, 120; mesh 95, 190)."""
+BODY_GROUPS = ("sun", "ring", "gear.planet")
+ELASTIC_GROUPS = ("gear.sp", "gear.rp")
+"""Columns of the mode tables: kinetic energy of these bodies, elastic energy of these meshes (name prefixes)."""
+
+
+def point_record(drive, sysm, res, t, keying, stiffness, model):
+    lm = linearize_at(sysm, res, t, stiffness, outputs=[])
+    g = lm.gear_mode(WHEELS)
+    g_other = linearize_at(sysm, res, t, "frozen" if stiffness == "mesh-average" else "mesh-average", outputs=[]).gear_mode(WHEELS)
+    pt = stiffness_point(res, t, keying)
+    f_red = float(model_frequency(drive, pt, drive.stiffness_scale, drive.stiffness_load_exponent, stiffness))
+    k_sp, k_rp = lm.meshes["gear.sp1"], lm.meshes["gear.rp1"]
+    sec = (float(res.at("gear.sp1.stiffness", t)) / k_sp, float(res.at("gear.rp1.stiffness", t)) / k_rp)
+    zeta_an = reduced_model(drive).damping_ratio(k_sp, k_rp, drive.damping_factor, secant_ratio=sec)
+    fp = paper_f0(t)
+    return lm, g, {
+        "t_s": float(t), "f0_Hz": float(g.frequency_Hz), "damping_ratio": float(g.damping_ratio),
+        "paper_f0_Hz": fp, "diff_pct": None if fp is None else float(100 * (g.frequency_Hz / fp - 1)),
+        "f0_other_stiffness_model_Hz": float(g_other.frequency_Hz), "f0_reduced_model_Hz": f_red,
+        "damping_ratio_analytic": float(zeta_an), "k_sp_N_per_m": float(k_sp), "k_rp_N_per_m": float(k_rp),
+        "load_key_sp_N": pt.load_sp, "load_key_rp_N": pt.load_rp,
+        "im_torque_Nm": float(res.at("im.torque", t)), "pmsm_torque_Nm": float(res.at("pmsm.torque", t)),
+        "mesh_force_sp_N": float(res.at("gear.sp1.force", t)),
+    }
+
+
+def calibration_json(drive, refit):
+    d = {"stiffness_keying": drive.stiffness_keying, "stiffness_scale": drive.stiffness_scale,
+         "stiffness_load_exponent": drive.stiffness_load_exponent,
+         "fitted": ["stiffness_scale"] + (["stiffness_load_exponent"] if drive.stiffness_keying != "own-load" else []),
+         "held": [] if drive.stiffness_keying != "own-load" else ["stiffness_load_exponent (ISO 0.25)"]}
+    if refit is not None:
+        d["refit_from_this_run"] = {"parameters": refit.parameters, "fixed": refit.fixed, "status": refit.status,
+                                    "iterations": refit.iterations, "fitted_points": list(refit.fitted),
+                                    "f_model_Hz": refit.f_fit_Hz.tolist()}
+    return d
+
+
+def write_report(out: Path, times, studies, primary: str, stiffness: str) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from linearize.report import markdown_table, mode_table, plot_frequency_responses, plot_mode_shapes
+    from linearize.studies import campbell_crossings, frequency_response
+    from workbench import signals
+    from workbench.plots.spectra import plot_campbell
+
+    files = []
+    P = studies[primary]
+    # mode shapes
+    shapes = {}
+    for k, st in studies.items():
+        for t in times:
+            shapes[f"{k}, t = {t:g} s"] = st["gear_modes"][t]
+    files.append(plot_mode_shapes(shapes, out / "mode_shapes.png", bodies=["sun", "ring", "gear.planet1", "gear.planet2", "gear.planet3"],
+                                  title="gear mode: body angles and kinetic energy"))
+    # f0 against load (primary keying) from the reduced model, with the full linearisation's points
+    fig, axes = plt.subplots(1, len(studies), figsize=(6 * len(studies), 4), constrained_layout=True, squeeze=False)
+    curves = {}
+    for ax, (k, st) in zip(axes[0], studies.items()):
+        d = st["drive"]
+        pt0 = stiffness_point(st["res"], times[-1], k)
+        if k == "own-load":
+            x = np.linspace(5.0, 300.0, 120)
+            pts = [replace(pt0, load_sp=v, load_rp=v) for v in x]
+            xl = "normal force per mesh, N (own load)"
+            xs = [r["load_key_sp_N"] for r in st["records"]]
+        else:
+            sig, gain = key_gain(k, *gear_pairs(d), d.n_planets)
+            x = np.linspace(0.25, 12.0, 120)
+            pts = [replace(pt0, load_sp=v * gain, load_rp=v * gain) for v in x]
+            xl = f"{sig}, N m (table key = {gain:.4g} N/(N m) x torque)"
+            xs = [r["load_key_sp_N"] / gain for r in st["records"]]
+        f = [float(model_frequency(d, p, d.stiffness_scale, d.stiffness_load_exponent, stiffness)) for p in pts]
+        curves[k] = {"x": x.tolist(), "f0_Hz": f, "x_label": xl}
+        ax.plot(x, f, label=f"reduced model ({stiffness})")
+        ax.plot(xs, [r["f0_Hz"] for r in st["records"]], "o", label="full linearisation at the operating points")
+        for r, xv in zip(st["records"], xs):
+            ax.annotate(f"t = {r['t_s']:g} s: {r['f0_Hz']:.1f} Hz", (xv, r["f0_Hz"]), xytext=(5, -12),
+                        textcoords="offset points", fontsize=8)
+            if r["paper_f0_Hz"]:
+                ax.plot([xv], [r["paper_f0_Hz"]], "kx")
+        ax.set_xlabel(xl)
+        ax.set_ylabel("gear-mode frequency f0, Hz")
+        ax.set_title(f"{k} keying (scale {d.stiffness_scale:.4g}, exponent {d.stiffness_load_exponent:.4g})")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.savefig(out / "f0_vs_load.png", dpi=120)
+    plt.close(fig)
+    files.append(out / "f0_vs_load.png")
+    # frequency response PMSM torque (injected at the ring) -> carrier torque
+    f_grid = np.logspace(1, np.log10(5000.0), 800)
+    frs, frf_peaks = {}, {}
+    for t in times:
+        op = P["lms"][t].op
+        lm = linearize(P["system"], op, inputs=["ring.torque"], outputs=["carrier.torque"], stiffness=stiffness,
+                       n_average=N_AVERAGE)
+        fr = frequency_response(lm, "ring.torque", "carrier.torque", f_grid)
+        frs[f"t = {t:g} s"] = fr
+        frf_peaks[str(t)] = {"f_Hz": fr.peak()[0], "magnitude": fr.peak()[1]}
+    files.append(plot_frequency_responses(frs, out / "frf_pmsm_to_carrier.png",
+                                          title=f"PMSM torque (at the ring) -> carrier torque, {primary} keying"))
+    # Campbell diagram and crossing times (orders of the PMSM speed)
+    res = P["res"]
+    w_ring = np.abs(res["ring.speed"])
+    f_track = np.interp(res.t, P["track_t"], P["track_f"])
+    cross_track = campbell_crossings(f_track, ORDERS, res["ring.speed"], res.t)
+    band = (min(r["f0_Hz"] for r in P["records"]), max(r["f0_Hz"] for r in P["records"]))
+    if band[1] - band[0] < 1.0:
+        band = (band[0] - 0.5, band[1] + 0.5)
+    cross_band = {e: campbell_crossings(v, ORDERS, res["ring.speed"], res.t) for e, v in zip(("low", "high"), band)}
+    speeds = np.linspace(max(float(np.min(w_ring[res.t > 0.01])), 1.0), float(np.max(w_ring)), 400)
+    camp = signals.campbell(speeds, ORDERS, band)
+    fig, ax = plot_campbell(camp, title=f"Campbell diagram: orders of the PMSM speed, f0 band {band[0]:.0f}-{band[1]:.0f} Hz",
+                            f_max=1.6 * band[1])
+    order_t = np.argsort(w_ring)
+    ax.plot(rad_s_to_rpm(np.interp(P["track_t"], res.t, w_ring)), P["track_f"], "k.-", lw=0.8, ms=3,
+            label="f0 along the run (linearised)")
+    ax.legend(loc="lower right", fontsize=8)
+    fig.savefig(out / "campbell.png", dpi=120)
+    import matplotlib.pyplot as plt2
+
+    plt2.close(fig)
+    files.append(out / "campbell.png")
+    def first(ts, gap=0.05):  # speed ripple makes a line cross several times within ms: keep the first of each cluster
+        out = []
+        for x in np.sort(np.asarray(ts, float)):
+            if not out or x - out[-1] > gap:
+                out.append(float(x))
+        return out
+
+    campbell_json = {str(int(o)): {"crossing_times_s_tracked_f0": first(cross_track[o]),
+                                   f"crossing_times_s_at_{band[0]:.1f}_Hz": first(cross_band["low"][o]),
+                                   f"crossing_times_s_at_{band[1]:.1f}_Hz": first(cross_band["high"][o])} for o in ORDERS}
+    # summary.json
+    summary = {
+        "problem": "kinelectric-startup", "drives": P["res"].meta.get("drives", "machines"),
+        "keying": primary, "stiffness_model": stiffness, "times_s": times,
+        "points": [{k: r[k] for k in ("t_s", "f0_Hz", "damping_ratio", "paper_f0_Hz", "diff_pct")} for r in P["records"]],
+        "points_detail": P["records"],
+        "calibration": calibration_json(P["drive"], P["refit"]),
+        "keyings": {k: {"points": st["records"], "calibration": calibration_json(st["drive"], st["refit"]),
+                        "wall_time_run_s": st["wall_run_s"], "wall_time_linearise_s": st["wall_lin_s"]}
+                    for k, st in studies.items()},
+        "campbell": {"orders_of": "PMSM (ring) speed", "f0_band_Hz": list(band), "crossings": campbell_json},
+        "frf_pmsm_to_carrier_peak": frf_peaks,
+        "f0_vs_load": curves,
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    files.append(out / "summary.json")
+    (out / "README.md").write_text(_readme(times, studies, primary, stiffness, summary))
+    files.append(out / "README.md")
+    return files
+
+
+def _fmt(v, spec=".1f"):
+    return "" if v is None else format(v, spec)
+
+
+def _readme(times, studies, primary, stiffness, summary) -> str:
+    from linearize.report import markdown_table, mode_table
+
+    P = studies[primary]
+    L = ["# kinelectric-startup: eigenfrequencies of the gear mode (468 / 559 Hz checks)", "",
+         "Generated by `workbench eigen kinelectric-startup " + " ".join(f"--at {t:g}" for t in times) +
+         "`; do not edit by hand.", "",
+         "The start-up (paper Sec. 5) runs with the dynamic gear up to the last requested time "
+         f"(drives: {summary['drives']}; output at 16 kHz with RK4 h = 12.5 us for the machine drives), is "
+         f"linearised at each time (`linearize.linearize`, stiffness model **{stiffness}**: the tangent mesh stiffness "
+         f"averaged over {N_AVERAGE} mesh phases at the operating load; the frozen snapshot is listed too) and its modes "
+         "are computed. The gear mode is the PMSM/ring rotor vibrating through the meshes against the nearly still "
+         "IM/flywheel.", "",
+         "## Checks against the paper", "",
+         f"Primary (checked) set: **{primary} keying**.", ""]
+    rows = []
+    for k, st in studies.items():
+        for r in st["records"]:
+            kind = "fit" if (r["paper_f0_Hz"] and (k != "own-load" or abs(r["t_s"] - 0.2) < 1e-9)) else \
+                ("prediction" if r["paper_f0_Hz"] else "")
+            rows.append([k, f"{r['t_s']:g}", f"{r['f0_Hz']:.1f}", _fmt(r["paper_f0_Hz"]), _fmt(r["diff_pct"], "+.2f"), kind,
+                         f"{r['f0_other_stiffness_model_Hz']:.1f}", f"{r['f0_reduced_model_Hz']:.1f}",
+                         f"{r['damping_ratio']:.4f}", f"{r['damping_ratio_analytic']:.4f}",
+                         f"{r['im_torque_Nm']:.2f}", f"{r['mesh_force_sp_N']:.1f}"])
+    other = "frozen" if stiffness == "mesh-average" else "mesh-average"
+    L += markdown_table(["keying", "t, s", f"f0, Hz ({stiffness})", "paper, Hz", "diff, %", "fit / prediction",
+                         f"f0 ({other}), Hz", "f0 reduced model, Hz", "damping ratio", "damping ratio (analytic)",
+                         "IM torque, N m", "mesh force sp1, N"], rows)
+    L += ["", "- *fit*: the stiffness parameters were fitted to this number; *prediction*: not used in the fit.",
+          "- *reduced model*: the closed-form carrier-held rotational model the calibration NLP differentiates "
+          "(`linearize.calibration.CarrierHeldRotationalModel`), with the same stiffness; it checks the NLP's model "
+          "against the full linearisation of the whole system (machines, controls and all).",
+          "- *damping ratio (analytic)*: zeta = D sum_i e_i (omega/omega_i) sqrt(c_i/k_i) for D = 0.05 on each mesh's own "
+          "reference mass (e_i elastic-energy share, omega_i = sqrt(k_i/m_ref,i)); the project's background estimate of ~0.007 is this order: "
+          "D on the gear pairs' masses gives the drivetrain's gear mode only ~0.0065, not 5 %.",
+          "- The frozen snapshot depends on the mesh phase the run happens to be at (the contact-line stiffness varies "
+          "by about +-5 % over a mesh period), which is why the calibration and the checks use the mesh average.", ""]
+    L += ["## Calibration", "",
+          "The paper's stiffness map is unpublished; the workbench's ISO 6336 tables (assumed geometry) put the gear "
+          "mode near 865-950 Hz. The law c = scale * c_ISO,full(phi) * f_low(F; a), "
+          "f_low = (w / 100 N/mm)^a below 100 N/mm (ISO: a = 0.25), has two free numbers. They are fitted by an "
+          "IPOPT NLP (`problems.kinelectric.eigen.fit_stiffness` -> `linearize.calibration.fit_frequencies`) whose "
+          "model is the closed-form gear-mode frequency of the carrier-held rotational planetary (2x2 eigenproblem of "
+          "the mesh deflections, exact for in-phase, equally loaded planets) with the mesh stiffnesses as CasADi "
+          "expressions of (scale, a) at the run's operating points (same bilinear table, phase average and tangent "
+          "stiffness as the mesh element), so the derivatives are CasADi's. `calibrate()` iterates run -> fit -> rerun; "
+          "the result is stored in `KinelectricDrive.CALIBRATIONS`.", ""]
+    crow = []
+    for k, st in studies.items():
+        d, rf = st["drive"], st["refit"]
+        crow.append([k, f"{d.stiffness_scale:.5g}", f"{d.stiffness_load_exponent:.5g}",
+                     "scale, exponent" if k != "own-load" else "scale (exponent held at ISO 0.25)",
+                     "" if rf is None else f"{rf.parameters.get('scale', float('nan')):.5g} / "
+                                           f"{rf.parameters.get('exponent', rf.fixed.get('exponent', float('nan'))):.5g} ({rf.status})"])
+    L += markdown_table(["keying", "stiffness_scale", "stiffness_load_exponent", "fitted", "re-fit from this run's points (scale / exponent)"], crow)
+    L += ["",
+          "**Own-load keying (physical)**: the mesh's own load is nearly the same at both points (the flywheel makes "
+          "the mesh carry the PMSM's 10 N m at both times; the instantaneous force differs by the mesh vibration), so "
+          "no load law keyed by it can turn 468 Hz into 559 Hz: f0 even falls slightly. Only the scale is fitted, to "
+          "468 Hz at t = 0.2 s; the value at 2 s is a prediction and misses 559 Hz by the amount in the table.", "",
+          "**IM-torque keying (paper-style)**: the paper ties t = 2 s to the IM torque having reached its steady state; "
+          "keyed by the IM torque (through 1/(N r_b,sun cos beta_b), the force per sun mesh if all of the IM torque went "
+          "through the gear) the two points differ by a factor ~2.2 in the key, and scale and exponent fit both "
+          "numbers exactly. The fitted exponent (~0.47) is steeper than ISO's 0.25 and than Hertzian contact (~0.33 "
+          "for the tangent stiffness) but not absurd for a contact-analysis map at light load (the line loads here are "
+          "11-23 N/mm, far below ISO's 100 N/mm knee); the scale (~0.48) says the paper's gear is about half as stiff "
+          "as ISO predicts for the assumed geometry (module, face width and helix angle are assumptions, so this "
+          "absorbs the geometry too). Keying by the PMSM torque cannot work either: it is 10 N m at both times.", "",
+          "Defaults: `KinelectricDrive()` keeps the physical own-load keying with the uncalibrated ISO table "
+          "(scale 1, exponent 0.25); `KinelectricDrive.calibrated('im-torque')` (used by this "
+          "report) reproduces the paper's numbers, `KinelectricDrive.calibrated('own-load')` the 468 Hz only.", ""]
+    for k, st in studies.items():
+        for t in times:
+            L += [f"### Modes, {k} keying, t = {t:g} s (below 20 kHz, electrical/control poles omitted)", ""]
+            L += mode_table(st["lms"][t].modes(wheels=WHEELS), BODY_GROUPS, ELASTIC_GROUPS, f_max_Hz=20e3)
+            L += [""]
+    n_el = sum(1 for m in P["lms"][times[0]].modes(wheels=WHEELS) if m.label == "electrical/control pole")
+    L += [f"KE = share of the mode's kinetic energy, PE = share of its elastic mesh energy. {n_el} electrical/control "
+          "poles (machine currents, flux, speed loop) are not listed. The gear mode is the lowest wheel-dominated mode "
+          "whose elastic and kinetic energy are of one order (ratio in (0.5, 2)): below it, the machine drives add a "
+          "heavily damped ~30 Hz IM/speed-loop pole (ratio ~0.2) and a ~146 Hz IM electromechanical mode "
+          "(zeta ~0.26, ratio ~3) that also move the wheels.", "",
+          "![mode shapes](mode_shapes.png)", "",
+          "## f0 against load", "", "![f0 against load](f0_vs_load.png)", "",
+          "The curve is the reduced model with the calibrated law (mesh-average stiffness); the dots are the full "
+          "linearisation at the operating points, the crosses the paper's values.", "",
+          "## Frequency response PMSM torque -> carrier torque", "",
+          "Torque injected at the ring (the PMSM rotor) to the carrier's reaction torque, python-control on the "
+          f"linearised model ({primary} keying).", ""]
+    L += markdown_table(["t, s", "peak f, Hz", "peak |H|"],
+                        [[t, f"{v['f_Hz']:.1f}", f"{v['magnitude']:.3g}"] for t, v in summary["frf_pmsm_to_carrier_peak"].items()])
+    L += ["", "![FRF](frf_pmsm_to_carrier.png)", "", "## Campbell diagram", "",
+          f"Orders of the PMSM speed against the f0 band {summary['campbell']['f0_band_Hz'][0]:.0f}-"
+          f"{summary['campbell']['f0_band_Hz'][1]:.0f} Hz ({primary} keying). Predicted crossing times:", ""]
+    rows = []
+    for o, c in summary["campbell"]["crossings"].items():
+        vals = list(c.values())
+        rows.append([o] + [", ".join(f"{x:.3f}" for x in v) or "-" for v in vals])
+    heads = ["order"] + [k.replace("_", " ") for k in next(iter(summary["campbell"]["crossings"].values()))]
+    L += markdown_table(heads, rows)
+    L += ["", "Times are those of this run's PMSM speed (clusters within 50 ms, from speed ripple, are merged). With an "
+          "ideal 2300 rpm/s ramp the mesh fundamental (order 95) would cross 468-559 Hz at 0.64-0.77 s and order 60 at "
+          "1.0-1.2 s; the machine-driven start-up here lags the ramp at first (magnetising, torque limit), "
+          "which moves the crossings later. Either way the paper's strong resonance at t ~ 1.1 s lies nearer the "
+          "order-60 (PMSM cogging/ripple) crossing than the mesh order's.", "",
+          "![Campbell](campbell.png)", "",
+          "## Timing", ""]
+    L += markdown_table(["keying", "run, s", "linearisations at the points, s"],
+                        [[k, f"{st['wall_run_s']:.1f}", f"{st['wall_lin_s']:.1f}"] for k, st in studies.items()])
+    L += ["", "## Files", "", "- `summary.json`: points (t_s, f0_Hz, damping_ratio, paper_f0_Hz, diff_pct), the "
+          "calibration, the Campbell crossings, the FRF peaks and the f0-load curves.", ""]
+    return "\n".join(L)

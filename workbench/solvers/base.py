@@ -1,0 +1,301 @@
+"""What every transient run shares: the output grid, the inputs, the start state, results, stats and failures.
+
+A run (:func:`workbench.solvers.simulate`) is
+
+1. a :class:`RunSetup` made once: the output grid ``0, 1/fs, …, t_end``,
+   the parameter vector, the scaled start state, the external inputs on
+   the grid (value for sample k held on (t_{k−1}, t_k]) and the recorded
+   output channels;
+2. a backend that integrates and writes the outputs of every sample into
+   a :class:`Recorder` (one preallocated array, time × channel);
+3. one :class:`~workbench.results.Results` layout, with the same metadata
+   and statistics keys for every backend.
+
+A backend that fails raises :class:`RunFailure` with the number of samples
+it completed; the front turns that into a
+:class:`~workbench.errors.SolverError` that says when and why and carries
+the result up to there.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import fnmatch
+import math
+import warnings
+from dataclasses import dataclass, field
+from typing import Callable, Iterable, Mapping
+
+import numpy as np
+
+from workbench.errors import InputError, unknown_name
+from workbench.results import Results, package_versions
+from workbench.system import System
+
+InputValue = float | Callable[[np.ndarray], np.ndarray]
+"""An external input: a constant, or a function of the time grid (s) giving the value at each sample."""
+
+STATS_KEYS = ("wall_time_s", "output_samples", "steps", "rhs_evaluations", "integrator_calls")
+"""Statistics every backend reports (``None`` where a backend cannot count one)."""
+
+
+class TableClampWarning(UserWarning):
+    """A table input left its grid during a run and was clamped to the grid's edge."""
+
+
+class RunFailure(Exception):
+    """Raised by a backend: ``kept`` output samples are complete; ``message`` says what failed."""
+
+    def __init__(self, message: str, kept: int, detail: str = ""):
+        self.message, self.kept, self.detail = message, int(kept), detail
+        super().__init__(message)
+
+
+@dataclass(frozen=True)
+class BackendOptions:
+    """Base of the backends' option sets; each is a frozen dataclass with its own fields."""
+
+    name = "backend"
+
+    def record(self) -> dict:
+        """The settings as stored in a result's metadata."""
+        return {"solver": self.name, **dataclasses.asdict(self)}
+
+    def record_at(self, fs: float) -> dict:
+        """The settings as stored with a run at the output rate ``fs`` (Hz)."""
+        return self.record()
+
+    def run(self, setup: RunSetup, rec: Recorder, progress) -> dict:  # pragma: no cover - abstract
+        """Integrate ``setup`` into ``rec``; return the statistics (raise :class:`RunFailure` on failure)."""
+        raise NotImplementedError
+
+    def check_system(self, system: System) -> None:
+        """Raise :class:`InputError` if this backend cannot run ``system`` (default: continuous backends)."""
+        holds = [n for n, b in system.blocks.items() if getattr(b, "is_sample_hold", False)]
+        if holds or system.digital_blocks:
+            raise InputError("solver", f"'{self.name}' integrates a continuous system, but the system has digital "
+                                       f"controllers {system.digital_blocks} and sample-and-holds {holds}; run it with "
+                                       "solver=Sampled(rate=..., inner=...)")
+
+
+def positive(field_name: str, value, *, allow_inf: bool = False) -> float:
+    """``value`` as a float > 0 (finite unless ``allow_inf``), or an :class:`InputError` naming the field."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(field_name, f"must be a number > 0, got {value!r}") from None
+    if not (v > 0 and (allow_inf or math.isfinite(v))):
+        raise InputError(field_name, f"must be a {'' if allow_inf else 'finite '}number > 0, got {value!r}")
+    return v
+
+
+def whole(field_name: str, value, low: int = 1) -> int:
+    """``value`` as an int >= ``low``, or an :class:`InputError` naming the field."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer)) or int(value) != value or value < low:
+        raise InputError(field_name, f"must be a whole number >= {low}, got {value!r}")
+    return int(value)
+
+
+def output_grid(t_end: float, fs: float) -> np.ndarray:
+    """The output times 0, 1/fs, …, t_end (s); t_end must be a whole number of samples.
+
+    Raises
+    ------
+    InputError
+        ``t_end`` if <= 0 or not finite; ``fs`` if <= 0, or if t_end · fs is
+        not (within 1e-9) a whole number >= 1.
+    """
+    if not (isinstance(t_end, (int, float)) and math.isfinite(t_end) and t_end > 0):
+        raise InputError("t_end", f"end time must be a finite number > 0 s, got {t_end!r}")
+    if not (isinstance(fs, (int, float)) and math.isfinite(fs) and fs > 0):
+        raise InputError("fs", f"sampling rate must be a finite number > 0 Hz, got {fs!r}")
+    n = t_end * fs
+    if round(n) < 1 or abs(n - round(n)) > 1e-9 * max(1.0, n):
+        raise InputError("fs", f"t_end · fs = {n!r} must be a whole number of samples >= 1 (t_end = {t_end!r} s, fs = {fs!r} Hz)")
+    return np.arange(round(n) + 1) / fs
+
+
+def input_matrix(system: System, inputs: Mapping[str, InputValue] | None, t_grid: np.ndarray) -> np.ndarray:
+    """External inputs on the grid, shape (nu, n); column k holds on (t_{k−1}, t_k].
+
+    Raises
+    ------
+    InputError
+        For an unknown input (the valid ones are listed) or NaN/infinite values.
+    """
+    U = np.repeat(system.u_default[:, None], len(t_grid), axis=1)
+    index = {n: i for i, n in enumerate(system.u_names)}
+    t_left = np.concatenate([[t_grid[0]], t_grid[:-1]])  # value held on each interval: taken at its left end
+    for name, value in (inputs or {}).items():
+        if name not in index:
+            raise unknown_name("input", name, index)
+        v = value(t_left) if callable(value) else value
+        try:
+            v = np.broadcast_to(np.asarray(v, dtype=float), t_grid.shape)
+        except (TypeError, ValueError):
+            raise InputError(name, f"expected a number or one value per output sample ({t_grid.size}), got {value!r}") from None
+        if not np.all(np.isfinite(v)):
+            raise InputError(name, "input holds NaN or infinite values")
+        U[index[name]] = v
+    return U
+
+
+def output_selection(system: System, channels: Iterable[str] | None) -> list[int]:
+    """Indices of the outputs to record: all (``None``) or those matching the names or
+    shell-style patterns in ``channels`` (``"gear.*.force"``), in the system's order.
+    States, algebraic variables and table-clamping monitors are always
+    recorded (they make a result a complete operating-point record for
+    :mod:`linearize`, and feed the clamping report).
+
+    Raises
+    ------
+    InputError
+        ``channels`` for a name or pattern that matches no output.
+    """
+    names = system.y_names
+    if channels is None:
+        return list(range(len(names)))
+    if isinstance(channels, str):
+        raise InputError("channels", f"expected a list of names or patterns, got the string {channels!r}")
+    keep = set(system.clamp_outputs) | set(system.x_names) | set(system.z_names)
+    for pat in channels:
+        hits = fnmatch.filter(names, pat)
+        if not hits:
+            raise unknown_name("output channel", pat, names)
+        keep.update(hits)
+    return [i for i, n in enumerate(names) if n in keep]
+
+
+@dataclass
+class RunSetup:
+    """Everything a backend needs for one run (all numbers in the solver's form: x, z scaled)."""
+
+    system: System
+    t_grid: np.ndarray
+    p: np.ndarray
+    x0: np.ndarray
+    U: np.ndarray
+    y_index: list[int]
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def n_out(self) -> int:
+        return len(self.t_grid)
+
+    @property
+    def dt(self) -> float:
+        return float(self.t_grid[1] - self.t_grid[0]) if len(self.t_grid) > 1 else 0.0
+
+    def first_input(self) -> np.ndarray:
+        """Inputs acting right after t = 0 (those of the first interval)."""
+        return self.U[:, 1] if self.n_out > 1 else self.U[:, 0]
+
+    def first_outputs(self, u0: np.ndarray | None = None) -> np.ndarray:
+        """The recorded outputs at t = 0, with consistent algebraic variables."""
+        s = self.system
+        u0 = self.first_input() if u0 is None else u0
+        z0 = s.consistent_z(0.0, self.x0, self.p, u0)
+        return np.asarray(s.output_function(0.0, self.x0, z0, self.p, u0)).ravel()[self.y_index]
+
+
+def make_setup(system: System, t_end: float, fs: float, params, inputs, x0, channels, meta) -> RunSetup:
+    """Check the arguments of a run and build its :class:`RunSetup` (InputError naming the field)."""
+    t_grid = output_grid(t_end, fs)
+    p = system.parameters(params)
+    x = system.start_state(x0, p) / system.x_scale
+    U = input_matrix(system, inputs, t_grid)
+    return RunSetup(system, t_grid, p, x, U, output_selection(system, channels), dict(meta or {}))
+
+
+class Recorder:
+    """The recorded outputs of a run, row k = sample k (time × channel, C order)."""
+
+    def __init__(self, setup: RunSetup):
+        self.setup = setup
+        self.Y = np.empty((setup.n_out, len(setup.y_index)))
+        self.Y[0] = setup.first_outputs()
+
+    def results(self, options: dict, stats: dict, wall: float, kept: int | None = None, failed: str | None = None) -> Results:
+        """The result of the first ``kept`` samples (all by default)."""
+        s = self.setup
+        n = s.n_out if kept is None else kept
+        return assemble_results(s.system, s.t_grid[:n], self.Y[:n].T, s.U[:, :n], s.p, options, stats, wall, s.meta,
+                                failed=failed, y_index=s.y_index)
+
+
+def assemble_results(system: System, t, Y, U, p, solver: dict, stats: dict, wall: float, meta: Mapping | None,
+                     failed: str | None = None, y_index=None) -> Results:
+    """The one :class:`Results` layout: outputs ``y_index`` (rows of Y), all inputs, metadata and stats."""
+    y_index = range(len(system.y_names)) if y_index is None else y_index
+    data = {system.y_names[j]: Y[i] for i, j in enumerate(y_index)}
+    units = {system.y_signals[j].name: system.y_signals[j].unit for j in y_index}
+    for i, s in enumerate(system.u_signals):
+        data[s.name] = U[i]
+        units[s.name] = s.unit
+    full = {k: None for k in STATS_KEYS} | dict(stats) | {"wall_time_s": wall, "output_samples": len(t)}
+    m = {
+        "system": system.name,
+        "parameters": {name: {"value": float(p[i]), "unit": s.unit} for i, (name, s) in enumerate(zip(system.p_names, system.p_signals))},
+        "solver": solver,
+        "stats": full,
+        "versions": package_versions(),
+    }
+    if system.derived:
+        m["derived_parameters"] = derived_values(system, p)
+    if failed:
+        m["failed"] = failed
+    clamping = table_clamping(t, data, system.clamp_outputs)
+    if clamping:
+        m["table_clamping"] = clamping
+        worst = max(clamping, key=lambda k: clamping[k]["fraction"])
+        warnings.warn(
+            f"table inputs outside their grid were clamped in {len(clamping)} channel(s); worst {worst}: "
+            f"{100 * clamping[worst]['fraction']:.3g} % of the samples ({clamping[worst]['duration_s']:.4g} s), "
+            f"by up to {clamping[worst]['max']:.4g} {units.get(worst, '')} (see Results.meta['table_clamping'])",
+            TableClampWarning, stacklevel=4,
+        )
+    m.update(meta or {})
+    return Results(t, data, units, m)
+
+
+def derived_values(system: System, p: np.ndarray) -> dict:
+    """Values of the system's derived parameters at the parameter vector ``p``."""
+    import casadi as ca
+
+    def build():
+        exprs = []
+        for q in system.derived:
+            exprs.append(system.derived_expression(q))
+        return ca.Function("derived", [system.p], [ca.vertcat(*exprs)])
+
+    vals = np.asarray(system.cached("derived_values", build)(p)).ravel()
+    return {q: {"value": float(v), "derived_from": list(system.derived[q])} for q, v in zip(system.derived, vals)}
+
+
+def table_clamping(t, data, channels) -> dict:
+    """How long and how far each clamp monitor was active.
+
+    Returns ``{channel: {"fraction", "duration_s", "max"}}`` for the
+    channels that were ever > 0: the fraction of output samples clamped, the
+    time that represents (samples × step) and the largest distance outside
+    the grid (in the channel's unit).
+    """
+    out = {}
+    dt = (t[-1] - t[0]) / (len(t) - 1) if len(t) > 1 else 0.0
+    for name in channels:
+        if name not in data:
+            continue
+        v = data[name]
+        n = int(np.count_nonzero(v > 0.0))
+        if n:
+            out[name] = {"fraction": n / len(v), "duration_s": n * dt, "max": float(np.max(v))}
+    return out
+
+
+def first_line(e: Exception) -> str:
+    """The solver's own verdict from a CasADi error, e.g. 'IDASolve returned "IDA_TOO_MUCH_WORK"'."""
+    lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()]
+    for ln in reversed(lines):
+        if "returned" in ln or "failed" in ln.lower():
+            return ln.split(": ", 1)[-1] if "returned" in ln else ln
+    return lines[-1] if lines else type(e).__name__

@@ -1,0 +1,182 @@
+"""Compiled fixed-step Runge–Kutta over chunks of output samples (backend ``"rk4"``).
+
+A drivetrain's steps are set by accuracy, not stability (explicit RK4 is
+stable up to h ω ≈ 2.8 for its highest mode), and a compiled fixed-step
+integrator beats the adaptive solvers by avoiding their per-step overhead.
+This backend builds, for a :class:`~workbench.system.System`:
+
+* one classical RK4 step of the ODE (the algebraic variables eliminated, see
+  :attr:`System.ode_dae`), repeated per output sample so that the step stays
+  below ``max_step`` (h = 1 / (fs · steps)), the inputs ``u`` held per sample
+  as in every run;
+* accumulated over a chunk of output samples (``mapaccum``) together with
+  the recorded outputs at every sample;
+* generated to C, compiled and called on numpy buffers
+  (:class:`~workbench.codegen.CompiledFunction`), so nothing is copied.
+
+It is an explicit method: it does not check its own error. Use it where a
+tight-tolerance adaptive run (IDAS) has shown the step to be fine enough.
+Non-finite states stop the run; the samples before are kept.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from workbench.codegen import CompiledFunction
+from workbench.solvers.base import BackendOptions, Recorder, RunFailure, RunSetup, positive, whole
+from workbench.system import System
+
+
+@dataclass(frozen=True)
+class RK4(BackendOptions):
+    """Settings of the compiled fixed-step RK4 backend.
+
+    Attributes
+    ----------
+    max_step : float
+        Largest RK4 step h, s; each output sample gets the fewest whole
+        steps that keep h <= max_step (``inf``: one step per output sample).
+    substeps : int, optional
+        RK4 steps per output sample, overriding ``max_step``.
+    chunk : int
+        Output samples per compiled call.
+    compile : bool
+        Generate and compile C (False: CasADi's virtual machine, for checks).
+    """
+
+    name = "rk4"
+    max_step: float = math.inf
+    substeps: int | None = None
+    chunk: int = 8000
+    compile: bool = True
+
+    def __post_init__(self):
+        positive("max_step", self.max_step, allow_inf=True)
+        if self.substeps is not None:
+            whole("substeps", self.substeps)
+        whole("chunk", self.chunk)
+
+    def steps_per_sample(self, fs: float) -> int:
+        """RK4 steps per output sample at the output rate ``fs`` (Hz)."""
+        if self.substeps is not None:
+            return int(self.substeps)
+        if not math.isfinite(self.max_step):
+            return 1
+        return max(1, math.ceil(1.0 / (fs * self.max_step) - 1e-9))
+
+    def record_at(self, fs: float) -> dict:
+        """The settings as stored in a result's metadata, with the step h (s) at the output rate ``fs``."""
+        n = self.steps_per_sample(fs)
+        return self.record() | {"step_s": 1.0 / (fs * n), "steps_per_sample": n}
+
+    def run(self, setup: RunSetup, rec: Recorder, progress) -> dict:
+        return _run(self, setup, rec, progress)
+
+
+def rk4_steps(f: ca.Function, t0, x, p, u, h: float, n: int, mask=None):
+    """``n`` classical RK4 steps of ``dx/dt = mask · f(t, x, p, u)`` from (t0, x), step h (s), u held.
+
+    ``mask`` (0/1 per state, optional) freezes states, e.g. a digital
+    controller's between its samples.
+    """
+    def g(t, xx):
+        return f(t, xx, p, u) if mask is None else mask * f(t, xx, p, u)
+
+    for i in range(n):
+        ti = t0 + i * h
+        k1 = g(ti, x)
+        k2 = g(ti + h / 2, x + h / 2 * k1)
+        k3 = g(ti + h / 2, x + h / 2 * k2)
+        k4 = g(ti + h, x + h * k3)
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return x
+
+
+def expanded(f: ca.Function) -> ca.Function:
+    """``f`` expanded to SX where possible (faster to evaluate and to generate), else as it is."""
+    try:
+        return f.expand()
+    except RuntimeError:
+        return f
+
+
+def ode_functions(system: System, *y_indices) -> list[ca.Function]:
+    """``rhs(t, x, p, u)`` (scaled, z eliminated) and, per index list in ``y_indices``, the outputs
+    ``y(t, x, p, u)`` of those indices (None: all), each expanded to SX where possible.
+
+    Selecting the outputs before expanding leaves out every operation that only
+    unrecorded outputs need (the generated code is that much shorter and faster).
+    """
+    dae = system.ode_dae
+    t, x, p, u = system.t, system.x, system.p, system.u
+    z = ca.Function("z_of_x", [t, x, p, u], [dae["z_of_x"]])(t, x, p, u) if "z_of_x" in dae else ca.DM.zeros(system.z.shape)
+    y_all = system.output_function(t, x, z, p, u)
+    out = [expanded(ca.Function("rhs", [t, x, p, u], [dae["ode"]]))]
+    for k, idx in enumerate(y_indices):
+        full = idx is None or list(idx) == list(range(system.y.numel()))
+        out.append(expanded(ca.Function(f"y{k}", [t, x, p, u], [y_all if full else y_all[list(idx)]])))
+    return out
+
+
+def rk4_chunk_function(system: System, dt: float, substeps: int, n: int, y_index=None) -> ca.Function:
+    """``(x0, t0, p, U) -> (X, Y)``: n output samples of ``substeps`` RK4 steps each.
+
+    ``x0`` scaled states (nx), ``t0`` the start time (s), ``p`` parameters,
+    ``U`` inputs (nu × n, column k held on (t_k−1, t_k]); ``X`` the scaled
+    states at t0 + dt·(1..n) (nx × n), ``Y`` the recorded outputs there (ny × n).
+    """
+    f, y_point = ode_functions(system, y_index)
+    x, p, u = system.x, system.p, system.u
+    nu = u.numel()
+    X, T0, P, Uk = (ca.MX.sym(n_, s_) for n_, s_ in (("x", x.numel()), ("t0", 1), ("p", p.numel()), ("u", max(nu, 1))))
+    step = ca.Function("rk4_sample", [X, T0, P, Uk], [rk4_steps(f, T0, X, P, Uk[:nu], dt / substeps, substeps)])
+    acc = step.mapaccum("rk4_chunk", n)
+    y_map = y_point.map(n)
+    x0, t0, P0 = ca.MX.sym("x0", x.numel()), ca.MX.sym("t0"), ca.MX.sym("p", p.numel())
+    U = ca.MX.sym("U", max(nu, 1), n)  # at least one row: mapaccum over an empty argument builds slowly
+    t_start = t0 + dt * ca.DM(np.arange(n)).T  # start of each sample interval
+    Xs = acc(x0, t_start, P0, U)
+    Ys = y_map(t_start + dt, Xs, P0, U[:nu, :])
+    return ca.Function("rk4_run", [x0, t0, P0, U], [Xs, Ys], ["x0", "t0", "p", "U"], ["X", "Y"])
+
+
+def _run(opts: RK4, setup: RunSetup, rec: Recorder, progress) -> dict:
+    system, t_grid, p, U = setup.system, setup.t_grid, setup.p, setup.U
+    fs = 1.0 / setup.dt
+    sub = opts.steps_per_sample(fs)
+    y_index = tuple(setup.y_index)
+    key = ("rk4", setup.dt, sub, opts.chunk, opts.compile, y_index)
+    runner = system.cached(key, lambda: CompiledFunction(rk4_chunk_function(system, setup.dt, sub, opts.chunk, y_index),
+                                                         compile=opts.compile))
+    n_out, n = setup.n_out, opts.chunk
+    nx, ny = len(system.x_names), len(y_index)
+    Xbuf, Ybuf = np.empty(nx * n), np.empty((n, ny))
+    Uchunk = np.zeros((max(U.shape[0], 1), n), order="F")
+    x = setup.x0
+    k = 1
+    while k < n_out:
+        m = min(n, n_out - k)
+        if U.shape[0]:
+            Uchunk[:, :m] = U[:, k:k + m]
+            Uchunk[:, m:] = U[:, [k + m - 1]]
+        target = rec.Y[k:k + m] if m == n else Ybuf  # a block of rows is one chunk's (ny × n) column-major
+        runner(x, t_grid[k - 1], p, Uchunk, out=[Xbuf, target])
+        if m < n:
+            rec.Y[k:k + m] = Ybuf[:m]
+        X = Xbuf.reshape((nx, n), order="F")[:, :m]
+        bad = ~np.all(np.isfinite(X), axis=0)
+        if bad.any():
+            kept = k + int(np.argmax(bad))
+            raise RunFailure(f"fixed-step RK4 produced non-finite states at t = {t_grid[kept]:.6g} s "
+                             f"(step h = {1 / (fs * sub):.3g} s too large, or the model diverges)", kept)
+        x = X[:, -1].copy()
+        k += m
+        if progress is not None:
+            progress(float(t_grid[k - 1]), float(t_grid[-1]))
+    return {"integrator_calls": -(-(n_out - 1) // n), "steps": (n_out - 1) * sub,
+            "rhs_evaluations": 4 * (n_out - 1) * sub, "compiled": runner.compiled}

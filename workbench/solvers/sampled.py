@@ -1,0 +1,267 @@
+"""Sampled-data (digital) control: controllers that run at a control rate, with hold and delay (backend ``"sampled"``).
+
+A digital controller is an ordinary block (its control law written as
+continuous-time equations) declared ``digital``; the run treats it as
+sampled:
+
+* at each sample instant t_k = k T_s the controller's inputs (the measured
+  plant signals) are sampled, its outputs (the commands) are computed, and
+  its states take one forward-Euler step, x_{k+1} = x_k + T_s f(x_k, y_k);
+  between samples they stay constant;
+* each command reaches the plant through a
+  :class:`~workbench.control.sample_hold.SampleHold`, which holds it for one
+  period (zero-order hold) and, with the default one-sample computation
+  delay, applies the command computed at t_k during [t_{k+1}, t_{k+2}) —
+  what a real drive controller does.
+
+With ``inner=RK4(...)`` (default) the plant is integrated by compiled
+fixed-step RK4, controller and plant step composed into one function and
+accumulated over many control periods. With ``inner=CVODES(...)`` or
+``IDAS(...)`` it is the slow reference the fast path is tested against: a
+Python loop of one adaptive integrator call per control period.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from workbench.codegen import CompiledFunction
+from workbench.errors import InputError
+from workbench.solvers.base import BackendOptions, Recorder, RunFailure, RunSetup, positive, whole
+from workbench.solvers.fixed_step import RK4, ode_functions, rk4_steps
+from workbench.solvers.sundials import CVODES, IDAS, AdaptiveOptions, integrator
+from workbench.system import System
+
+
+@dataclass(frozen=True)
+class Sampled(BackendOptions):
+    """Settings of the sampled-data backend.
+
+    Attributes
+    ----------
+    rate : float
+        Sampling rate of the digital controllers, Hz. The output rate must
+        be a whole multiple of it and the end time a whole number of periods.
+    delay : int
+        Computation delay in samples: 1 (default) or 0.
+    inner : RK4, CVODES or IDAS
+        How the plant is integrated between samples (module docstring).
+    periods_per_call : int
+        Control periods per compiled call (``inner=RK4``).
+    """
+
+    name = "sampled"
+    rate: float = 0.0
+    delay: int = 1
+    inner: RK4 | CVODES | IDAS = field(default_factory=RK4)
+    periods_per_call: int = 1600
+
+    def __post_init__(self):
+        positive("rate", self.rate)
+        if self.delay not in (0, 1):
+            raise InputError("delay", f"computation delay must be 0 or 1 samples, got {self.delay!r}")
+        if not isinstance(self.inner, (RK4, AdaptiveOptions)):
+            raise InputError("inner", f"expected RK4(...), CVODES(...) or IDAS(...), got {self.inner!r}")
+        whole("periods_per_call", self.periods_per_call)
+
+    def record_at(self, fs: float) -> dict:
+        inner = self.inner.record_at(fs) if isinstance(self.inner, RK4) else self.inner.record()
+        return {"solver": "sampled", "rate_Hz": self.rate, "delay_samples": self.delay, "inner": inner,
+                "periods_per_call": self.periods_per_call}
+
+    def check_system(self, system: System) -> None:
+        if not hold_blocks(system):
+            raise InputError("system", "has no SampleHold block: a sampled run needs the commands to pass through holds")
+
+    def run(self, setup: RunSetup, rec: Recorder, progress) -> dict:
+        lay = SampledLayout(setup.system)
+        fs = 1.0 / setup.dt
+        m = fs / self.rate
+        if abs(m - round(m)) > 1e-9 or round(m) < 1:
+            raise InputError("fs", f"output rate {fs!r} Hz must be a whole multiple of the control rate {self.rate!r} Hz "
+                                   f"(ratio {m:g})")
+        m = int(round(m))
+        n_out = setup.n_out - 1
+        if n_out % m:
+            raise InputError("t_end", f"must be a whole number of control periods (1/{self.rate:g} s), got "
+                                      f"{setup.t_grid[-1]!r} s")
+        if isinstance(self.inner, RK4):
+            return _run_compiled(self, lay, setup, rec, m, progress)
+        return _run_reference(self, lay, setup, rec, m, progress)
+
+
+def hold_blocks(system: System) -> list[str]:
+    """Names of the system's sample-and-hold blocks, in system order."""
+    return [n for n, b in system.blocks.items() if getattr(b, "is_sample_hold", False)]
+
+
+class SampledLayout:
+    """Where the digital states, the holds and the external inputs sit in a system's vectors."""
+
+    def __init__(self, system: System):
+        self.holds = hold_blocks(system)
+        self.iu_hold = [system.index("u", f"{h}.held") for h in self.holds]
+        self.iy_cmd = [system.index("y", f"{h}.sampled") for h in self.holds]
+        digital = set(system.digital_blocks)
+        self.ix_digital = [i for i, owner in enumerate(system.x_owners) if owner in digital]
+        self.iu_ext = [i for i in range(len(system.u_names)) if i not in self.iu_hold]
+        mask = np.ones(len(system.x_names))
+        mask[self.ix_digital] = 0.0
+        self.mask = mask
+
+    def u_full(self, u_ext, held):
+        """The system's input vector from the external inputs and the held commands (MX)."""
+        parts: list = [None] * (len(self.iu_ext) + len(self.iu_hold))
+        for k, i in enumerate(self.iu_ext):
+            parts[i] = u_ext[k]
+        for k, i in enumerate(self.iu_hold):
+            parts[i] = held[k]
+        return ca.vertcat(*parts) if parts else ca.MX(0, 1)
+
+
+def sampled_functions(system: System, lay: SampledLayout, y_index=None) -> list[ca.Function]:
+    """``ode(t, x, p, u)`` (scaled, z eliminated), the outputs ``y(t, x, p, u)`` (``y_index``, None: all)
+    and the holds' commands ``cmd(t, x, p, u)``, as expanded functions."""
+    return ode_functions(system, y_index, lay.iy_cmd)
+
+
+def period_function(system: System, lay: SampledLayout, Ts: float, m: int, substeps: int, delay: int,
+                    y_index: list[int] | None = None) -> ca.Function:
+    """One control period: ``(x, pending, t_k, p, U_ext) -> (x_next, pending_next, X, Y)``.
+
+    ``U_ext`` holds the external inputs over the period's m output samples
+    (n_ext × m); ``X``, ``Y`` are the scaled states and the outputs
+    (``y_index`` of them, default all) at the m output times
+    t_k + (1..m) T_s / m.
+    """
+    f, y, commands = sampled_functions(system, lay, y_index)
+    nx, nh, ne, npar = len(system.x_names), len(lay.holds), len(lay.iu_ext), len(system.p_names)
+    X, Pend, Tk, P = ca.MX.sym("x", nx), ca.MX.sym("pending", nh), ca.MX.sym("t_k"), ca.MX.sym("p", npar)
+    Uext = ca.MX.sym("U_ext", external_rows(ne), m)
+    mask = ca.DM(lay.mask)
+    # sample: commands and the controller's Euler step, with the currently applied holds
+    u0 = lay.u_full(Uext[:, 0] if ne else [], Pend)
+    cmd = commands(Tk, X, P, u0)
+    x_step = X + Ts * (1 - mask) * f(Tk, X, P, u0)
+    held = Pend if delay == 1 else cmd  # with delay 0 the new command acts at once
+    dt = Ts / m
+    h = dt / substeps
+    xs, ys, xk = [], [], X
+    for j in range(m):
+        uj = lay.u_full(Uext[:, j] if ne else [], held)
+        xk = rk4_steps(f, Tk + j * dt, xk, P, uj, h, substeps, mask)
+        if j == m - 1:
+            xk = mask * xk + (1 - mask) * x_step  # the controller's states take their step at the period's end
+        xs.append(xk)
+        ys.append(y(Tk + (j + 1) * dt, xk, P, uj))
+    return ca.Function("control_period", [X, Pend, Tk, P, Uext], [xk, cmd, ca.horzcat(*xs), ca.horzcat(*ys)],
+                       ["x", "pending", "t_k", "p", "U_ext"], ["x_next", "pending_next", "X", "Y"])
+
+
+def external_rows(n: int) -> int:
+    """Rows of the external-input argument of a compiled run: at least one (CasADi's mapaccum over an empty
+    0 × m argument is some 30 times slower to build; the padding row is unused)."""
+    return max(n, 1)
+
+
+def _initial(setup: RunSetup, lay: SampledLayout) -> np.ndarray:
+    """The holds' start values: their input values of the first interval (the recorder's first sample used them)."""
+    return setup.first_input()[lay.iu_hold].copy()
+
+
+def _run_compiled(opts: Sampled, lay: SampledLayout, setup: RunSetup, rec: Recorder, m: int, progress) -> dict:
+    system, t_grid, p, U = setup.system, setup.t_grid, setup.p, setup.U
+    fs, Ts = 1.0 / setup.dt, 1.0 / opts.rate
+    inner = opts.inner
+    assert isinstance(inner, RK4)
+    sub = inner.steps_per_sample(fs)
+    npc, y_index = opts.periods_per_call, tuple(setup.y_index)
+    key = ("sampled", tuple(lay.ix_digital), tuple(lay.holds), Ts, m, sub, inner.compile, opts.delay, npc, y_index)
+
+    def build():
+        period = period_function(system, lay, Ts, m, sub, opts.delay, list(y_index))
+        acc = period.mapaccum("control_periods", npc, 2)
+        nx, nh, npar, ne = len(system.x_names), len(lay.holds), len(system.p_names), external_rows(len(lay.iu_ext))
+        X0, P0 = ca.MX.sym("x0", nx), ca.MX.sym("pending0", nh)
+        Tk, P, Uc = ca.MX.sym("t_k", 1, npc), ca.MX.sym("p", npar), ca.MX.sym("U", ne, m * npc)
+        xn, pn, Xs, Ys = acc(X0, P0, Tk, P, Uc)
+        # mapaccum returns the accumulated outputs of every period; keep the last
+        run = ca.Function("sampled_run", [X0, P0, Tk, P, Uc], [xn[:, -1], pn[:, -1], Xs, Ys])
+        return CompiledFunction(run, compile=inner.compile)
+
+    stepper = system.cached(key, build)
+    pending = _initial(setup, lay)
+    x = setup.x0
+    ext = U[lay.iu_ext]
+    n_periods = (setup.n_out - 1) // m
+    ny = len(y_index)
+    Xbuf = np.empty(len(x) * m * npc)
+    Ybuf = np.empty((m * npc, ny))
+    Uc = np.zeros((external_rows(len(lay.iu_ext)), m * npc), order="F")
+    k = 0
+    while k < n_periods:
+        n = min(npc, n_periods - k)
+        cols = slice(1 + k * m, 1 + (k + n) * m)
+        if len(lay.iu_ext):
+            Uc[:, :n * m] = ext[:, cols]
+            Uc[:, n * m:] = ext[:, [cols.stop - 1]]
+        tk = t_grid[k * m] + Ts * np.arange(npc)
+        xn, pn = np.empty(len(x)), np.empty(len(pending))
+        stepper(x, pending, tk, p, Uc, out=[xn, pn, Xbuf, Ybuf])
+        rec.Y[cols] = Ybuf[:n * m]
+        Xc = Xbuf.reshape((len(x), -1), order="F")[:, :n * m]
+        bad = ~np.all(np.isfinite(Xc), axis=0)
+        if bad.any():
+            kept = cols.start + int(np.argmax(bad))
+            raise RunFailure(f"sampled RK4 run produced non-finite states at t = {t_grid[kept]:.6g} s", kept)
+        x, pending = xn, pn  # (after a last, partly padded call these are not used)
+        k += n
+        if progress is not None:
+            progress(float(t_grid[k * m]), float(t_grid[-1]))
+    return {"control_periods": n_periods, "steps": (setup.n_out - 1) * sub, "rhs_evaluations": 4 * (setup.n_out - 1) * sub,
+            "integrator_calls": -(-n_periods // npc), "compiled": stepper.compiled}
+
+
+def _run_reference(opts: Sampled, lay: SampledLayout, setup: RunSetup, rec: Recorder, m: int, progress) -> dict:
+    """The slow reference: one adaptive integrator call per control period, in Python."""
+    system, t_grid, p, U = setup.system, setup.t_grid, setup.p, setup.U
+    Ts, inner = 1.0 / opts.rate, opts.inner
+    assert isinstance(inner, AdaptiveOptions)
+    f_ode, y_fun, cmd_fun = sampled_functions(system, lay, setup.y_index)
+    t, xs, ps, us = system.t, system.x, system.p, system.u
+    t_off = ca.MX.sym("t_offset")
+    ode = ca.DM(lay.mask) * f_ode(t + t_off, xs, ps, us)
+    integ = integrator("period", inner, {"t": t, "x": xs, "p": ca.vertcat(ps, t_off), "u": us, "ode": ode},
+                       (Ts / m) * np.arange(1, m + 1))
+    y_map = y_fun.map(m)
+    pending = _initial(setup, lay)
+    x = setup.x0
+    n_periods = (setup.n_out - 1) // m
+    steps = rhs = 0
+    for k in range(n_periods):
+        tk = t_grid[k * m]
+        cols = slice(1 + k * m, 1 + (k + 1) * m)
+        u0 = U[:, cols.start].copy()
+        u0[lay.iu_hold] = pending
+        cmd = np.asarray(cmd_fun(tk, x, p, u0)).ravel()
+        x_digital = x + Ts * (1 - lay.mask) * np.asarray(f_ode(tk, x, p, u0)).ravel()
+        held = pending if opts.delay == 1 else cmd
+        Uk = U[:, cols].copy()
+        Uk[lay.iu_hold] = held[:, None]
+        try:
+            X = np.asarray(integ(x0=x, p=np.concatenate([p, [tk]]), u=Uk)["xf"])
+        except RuntimeError as e:
+            raise RunFailure(f"reference loop ({inner.name}) failed in the control period starting at t = {tk:.6g} s",
+                             cols.start, str(e)) from e
+        st = integ.stats()
+        steps += st.get("nsteps", 0)
+        rhs += st.get("nfevals", 0)
+        X[:, -1] = lay.mask * X[:, -1] + (1 - lay.mask) * x_digital
+        rec.Y[cols] = np.asarray(y_map(t_grid[cols][None, :], X, p, Uk)).T
+        x, pending = X[:, -1], cmd
+        if progress is not None and (k + 1) % max(1, n_periods // 100) == 0:
+            progress(float(t_grid[cols.stop - 1]), float(t_grid[-1]))
+    return {"control_periods": n_periods, "integrator_calls": n_periods, "steps": steps, "rhs_evaluations": rhs}

@@ -169,8 +169,8 @@ class Port:
     default : float
         For inputs declared external: the value when the run gives none.
     many : bool
-        For inputs: several sources may be connected and are summed.
-        Otherwise exactly one source.
+        For inputs: several sources may be connected and are summed (none:
+        the empty sum, 0). Otherwise exactly one source.
     doc : str
         One line saying what it is.
     kind : str

@@ -112,7 +112,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--solver", default=None, help="backend (default: the problem's first; `workbench list` shows them)")
     r.add_argument("--rtol", type=float, default=None, help="relative tolerance (adaptive solvers)")
     r.add_argument("--atol", type=float, default=None, help="absolute tolerance on scaled states (adaptive solvers)")
-    r.add_argument("--step", dest="max_step", type=float, default=None, help="step in s (fixed-step solver rk4)")
+    r.add_argument("--step", dest="max_step", type=float, default=None,
+                   help="step in s: the step of rk4, the largest internal step of idas/cvodes")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=cmd_run)
     # further commands (eigen, tune, ...) register under the entry-point group

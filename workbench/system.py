@@ -29,7 +29,8 @@ from the names:
 Every connection is checked: names exist (the valid ones are listed), units
 have the same dimension, a connection is not listed twice, every input is
 connected unless it is declared external (``external=[...]`` or
-``Port(external=True)``), every node has inertia or a motion source.
+``Port(external=True)``) or sums its sources (no source: the empty sum, 0),
+every node has inertia or a motion source.
 Substitutions are ordered by a dependency graph, so assembly is linear in
 the size of the system and a true algebraic loop (a signal that depends on
 itself without passing a state or an algebraic variable) is named at once.
@@ -471,6 +472,8 @@ class System:
                 raise InputError(q, f"input takes one source, got {len(srcs)}: {srcs}")
             if srcs:
                 graph.define(q, _sum([graph.symbol(s) if s in alias_ports else outputs[s] for s in srcs]))
+            elif port.many and q not in external:
+                graph.define(q, ca.MX(0.0))  # a summing input with no source: the empty sum
             elif q in external or port.external:
                 sym = ca.MX.sym(q)
                 u_syms.append(sym)

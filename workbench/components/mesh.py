@@ -73,7 +73,8 @@ spring's compression, 0 in the backlash; 8-point Gauss–Legendre in δ, exact
 ½ c δ_c² for the signal keying), parametric power ∂V/∂φ dφ/dt (the work the
 changing mesh stiffness does; for the signal keying without the part from a
 changing load key), damping power (F_N − F_e) dδ_eff/dt >= 0, so that
-``F_N dδ_eff/dt = dV/dt − parametric power + damping power``.
+``power = F_N dδ_eff/dt = dV/dt − parametric power + damping power`` (the
+power the mesh takes from the bodies).
 """
 
 from __future__ import annotations
@@ -202,6 +203,7 @@ class GearMesh(Block):
                Port("parametric_power", "W", doc="work rate of the changing mesh stiffness, dV/dphi dphi/dt")]
               if self.energy_outputs else []),
             Port("damping_power", "W", doc="power dissipated in the damper"),
+            Port("power", "W", doc="power the mesh takes from the bodies, F_N dδ_eff/dt"),
             Port("load_clamp", "N", doc="how far the load key lies outside the table's load axis", kind="clamp"),
         ]
 
@@ -264,6 +266,7 @@ class GearMesh(Block):
             "planet_torque": -on_planet,
             "carrier_torque": -on_carrier,
             "damping_power": (F - F_e) * delta_rate,
+            "power": F * delta_rate,
             "load_clamp": clamp,
         }
         if self.energy_outputs:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from workbench.block import Block, Equations, Parameter, Port, Symbols
+from workbench.block import Block, Equations, Parameter, Port, Symbols, Variable
 
 
 class Gain(Block):
@@ -22,7 +22,7 @@ class Gain(Block):
         super().__init__(name, k=k)
 
     def parameters(self):
-        return [Parameter("k", 1.0, f"{self._units[1]}/{self._units[0]}", doc="gain")]
+        return [Parameter("k", 1.0, f"({self._units[1]})/({self._units[0]})", doc="gain")]
 
     def inputs(self):
         return [Port("u", self._units[0], doc="input signal")]
@@ -53,3 +53,29 @@ class Input(Block):
 
     def equations(self, s: Symbols) -> Equations:
         return Equations(out={"y": s.u["value"] + 0 * s.t})
+
+
+class Integrator(Block):
+    """``dy/dt = u``: integrates a signal (the sum of its sources), e.g. a power into an energy.
+
+    Parameters
+    ----------
+    name : str
+    unit_in, unit_out : str
+        Units of u and y (y = ∫ u dt, so unit_out is unit_in · s).
+    scale : float
+        Nominal magnitude of y for the solver's error control.
+    """
+
+    def __init__(self, name: str, unit_in: str = "W", unit_out: str = "J", *, scale: float = 1.0):
+        self._units, self._scale = (unit_in, unit_out), scale
+        super().__init__(name)
+
+    def states(self):
+        return [Variable("y", self._units[1], 0.0, self._scale, "integral of the input")]
+
+    def inputs(self):
+        return [Port("u", self._units[0], many=True, doc="signal integrated (sum of the sources)")]
+
+    def equations(self, s: Symbols) -> Equations:
+        return Equations(ode={"y": s.u["u"] + 0 * s.x["y"]})

@@ -292,6 +292,16 @@ def table_clamping(t, data, channels) -> dict:
     return out
 
 
+def evaluate_without_states(setup: RunSetup, rec: Recorder) -> dict:
+    """A system with no states: its outputs are functions of time and inputs; evaluated at every sample."""
+    s = setup.system
+    for k in range(1, setup.n_out):
+        u = setup.U[:, k]
+        z = s.consistent_z(float(setup.t_grid[k]), setup.x0, setup.p, u)
+        rec.Y[k] = np.asarray(s.output_function(setup.t_grid[k], setup.x0, z, setup.p, u)).ravel()[setup.y_index]
+    return {"integrator_calls": 0, "steps": 0, "rhs_evaluations": 0}
+
+
 def first_line(e: Exception) -> str:
     """The solver's own verdict from a CasADi error, e.g. 'IDASolve returned "IDA_TOO_MUCH_WORK"'."""
     lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()]

@@ -28,7 +28,7 @@ import casadi as ca
 import numpy as np
 
 from workbench.codegen import CompiledFunction
-from workbench.solvers.base import BackendOptions, Recorder, RunFailure, RunSetup, positive, whole
+from workbench.solvers.base import BackendOptions, Recorder, RunFailure, RunSetup, evaluate_without_states, positive, whole
 from workbench.system import System
 
 
@@ -146,6 +146,8 @@ def rk4_chunk_function(system: System, dt: float, substeps: int, n: int, y_index
 
 
 def _run(opts: RK4, setup: RunSetup, rec: Recorder, progress) -> dict:
+    if not setup.system.x.numel():
+        return evaluate_without_states(setup, rec)
     system, t_grid, p, U = setup.system, setup.t_grid, setup.p, setup.U
     fs = 1.0 / setup.dt
     sub = opts.steps_per_sample(fs)

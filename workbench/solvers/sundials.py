@@ -25,7 +25,7 @@ import casadi as ca
 import numpy as np
 
 from workbench.errors import InputError
-from workbench.solvers.base import BackendOptions, Recorder, RunFailure, RunSetup, first_line, positive, whole
+from workbench.solvers.base import BackendOptions, Recorder, RunFailure, RunSetup, evaluate_without_states, first_line, positive, whole
 from workbench.system import System
 
 
@@ -184,6 +184,8 @@ class ChunkRunner:
 
 
 def _run(opts: AdaptiveOptions, setup: RunSetup, rec: Recorder, progress) -> dict:
+    if not setup.system.x.numel():
+        return evaluate_without_states(setup, rec)
     system, t_grid, p = setup.system, setup.t_grid, setup.p
     key = ("sundials", opts.name, opts.rtol, opts.atol, opts.max_step, opts.max_num_steps)
     runner = system.cached(key, lambda: ChunkRunner(system, opts))

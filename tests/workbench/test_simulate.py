@@ -7,18 +7,25 @@ import numpy as np
 import pytest
 import scipy.io
 
-from workbench import Block, Equations, InputError, Results, SolverError, SolverOptions, System, Variable, simulate
-from workbench.components.mechanics import Inertia, TorqueRamp
+from workbench import CVODES, IDAS, RK4, Block, Equations, InputError, Results, SolverError, System, Variable, simulate
+from workbench.components.mechanics import Inertia, TorqueActuator
+from workbench.solvers import STATS_KEYS, solver_options
 
 
 def free_inertia(J=0.5):
-    return System([Inertia("body", J, angle_scale=1.0, speed_scale=1.0)], name="free")
+    """A body driven by the external torque ``body.torque`` (the actuator's command)."""
+    return System([Inertia("body", J, angle_scale=1.0, speed_scale=1.0), TorqueActuator("motor")],
+                  [("motor.flange", "body.flange")], external=["motor.torque_ref"], name="free")
 
 
-@pytest.mark.parametrize("solver", ["idas", "cvodes"])
+TORQUE = "motor.torque_ref"
+
+
+@pytest.mark.parametrize("solver", ["idas", "cvodes", "rk4"])
 def test_free_inertia_under_constant_torque(solver):
     J, T = 0.5, 2.0
-    res = simulate(free_inertia(J), 2.0, 1000.0, inputs={"body.torque": T}, options=SolverOptions(solver=solver, rtol=1e-10, atol=1e-10))
+    opts = {"rtol": 1e-10, "atol": 1e-10} if solver != "rk4" else {}
+    res = simulate(free_inertia(J), 2.0, 1000.0, inputs={TORQUE: T}, solver=solver, **opts)
     t = res.t
     np.testing.assert_allclose(res["body.speed"], T * t / J, rtol=0, atol=1e-7)
     np.testing.assert_allclose(res["body.angle"], T * t**2 / (2 * J), rtol=0, atol=1e-6)
@@ -27,10 +34,10 @@ def test_free_inertia_under_constant_torque(solver):
 
 def test_parameters_are_symbolic_no_rebuild():
     sys_ = free_inertia()
-    r1 = simulate(sys_, 1.0, 100.0, inputs={"body.torque": 1.0})
-    runner = sys_._runners
-    r2 = simulate(sys_, 1.0, 100.0, inputs={"body.torque": 1.0}, params={"body.J": 0.25})
-    assert sys_._runners is runner and len(runner) == 1
+    r1 = simulate(sys_, 1.0, 100.0, inputs={TORQUE: 1.0})
+    built = dict(sys_._cache)
+    r2 = simulate(sys_, 1.0, 100.0, inputs={TORQUE: 1.0}, params={"body.J": 0.25})
+    assert sys_._cache == built  # nothing new was built for the second run
     assert r1["body.speed"][-1] == pytest.approx(2.0, rel=1e-8)
     assert r2["body.speed"][-1] == pytest.approx(4.0, rel=1e-8)
     assert r2.meta["parameters"]["body.J"] == {"value": 0.25, "unit": "kg m^2"}
@@ -40,16 +47,18 @@ def test_piecewise_constant_input_is_zero_order_hold():
     """The value at sample k holds on (t_{k-1}, t_k]: speed is the running sum of T dt / J."""
     J, fs = 2.0, 50.0
     torque = lambda t: np.sin(7.0 * t) + (t > 0.3)  # noqa: E731
-    res = simulate(free_inertia(J), 1.0, fs, inputs={"body.torque": torque}, options=SolverOptions(rtol=1e-10, atol=1e-10, chunk=7))
+    res = simulate(free_inertia(J), 1.0, fs, inputs={TORQUE: torque}, rtol=1e-10, atol=1e-10, chunk=7)
     t_left = np.concatenate([[0.0], res.t[:-1]])
     expected = np.concatenate([[0.0], np.cumsum(torque(t_left)[1:] / fs / J)])
     np.testing.assert_allclose(res["body.speed"], expected, atol=1e-7)
-    np.testing.assert_allclose(res["body.torque"][1:], torque(t_left)[1:])
+    np.testing.assert_allclose(res[TORQUE][1:], torque(t_left)[1:])
+    fixed = simulate(free_inertia(J), 1.0, fs, inputs={TORQUE: torque}, solver="rk4", chunk=7)  # the same hold
+    np.testing.assert_allclose(fixed["body.speed"], expected, atol=1e-9)
 
 
 def test_progress_callback_reaches_the_end():
     seen = []
-    simulate(free_inertia(), 0.5, 1000.0, options=SolverOptions(chunk=100), progress=lambda t, te: seen.append((t, te)))
+    simulate(free_inertia(), 0.5, 1000.0, chunk=100, progress=lambda t, te: seen.append((t, te)))
     assert [round(t, 9) for t, _ in seen] == [0.1, 0.2, 0.3, 0.4, 0.5]
     assert all(te == 0.5 for _, te in seen)
 
@@ -66,18 +75,42 @@ def test_bad_grid_is_an_error(kwargs, field):
 
 
 def test_bad_options_and_names():
-    with pytest.raises(InputError, match="unknown solver") as e:
-        SolverOptions(solver="rk45")
+    with pytest.raises(InputError, match="unknown solver 'rk45'; valid solvers are: idas, cvodes, rk4, sampled") as e:
+        simulate(free_inertia(), 1.0, 10.0, solver="rk45")
     assert e.value.field == "solver"
     with pytest.raises(InputError) as e:
-        SolverOptions(rtol=0.0)
+        IDAS(rtol=0.0)
     assert e.value.field == "rtol"
-    with pytest.raises(InputError, match="unknown input 'body.torq'.*body.torque"):
-        simulate(free_inertia(), 1.0, 10.0, inputs={"body.torq": 1.0})
+    with pytest.raises(InputError, match="unknown input 'motor.torq'.*motor.torque_ref"):
+        simulate(free_inertia(), 1.0, 10.0, inputs={"motor.torq": 1.0})
     with pytest.raises(InputError, match="unknown state"):
         simulate(free_inertia(), 1.0, 10.0, x0={"body.sped": 1.0})
     with pytest.raises(InputError, match="NaN"):
-        simulate(free_inertia(), 1.0, 10.0, inputs={"body.torque": math.nan})
+        simulate(free_inertia(), 1.0, 10.0, inputs={TORQUE: math.nan})
+
+
+def test_an_option_a_backend_does_not_take_is_an_error():
+    with pytest.raises(InputError, match="option 'rtol' does not apply to solver 'rk4'; its options are: max_step") as e:
+        simulate(free_inertia(), 1.0, 10.0, solver="rk4", rtol=1e-8)
+    assert e.value.field == "rtol"
+    with pytest.raises(InputError, match="option 'max_step_size' does not apply to solver 'idas'"):
+        solver_options("idas", max_step_size=1e-3)
+    with pytest.raises(InputError, match="not both"):
+        simulate(free_inertia(), 1.0, 10.0, solver=CVODES(), rtol=1e-8)
+    from workbench.control.sample_hold import SampleHold
+
+    with pytest.raises(InputError, match="integrates a continuous system, but the system has .* sample-and-holds"):
+        simulate(System([SampleHold("h", "V")], external=["h.command"]), 1.0, 10.0)
+    with pytest.raises(InputError, match="no SampleHold"):
+        simulate(free_inertia(), 1.0, 10.0, solver="sampled", rate=10.0)
+
+
+@pytest.mark.parametrize("solver", [IDAS(), CVODES(), RK4()])
+def test_every_backend_gives_the_same_result_layout(solver):
+    res = simulate(free_inertia(), 0.1, 100.0, solver=solver, inputs={TORQUE: 1.0}, channels=["body.kinetic_energy"])
+    assert set(STATS_KEYS) <= set(res.meta["stats"]) and res.meta["stats"]["output_samples"] == 11
+    assert res.meta["solver"]["solver"] == solver.name
+    assert set(res.channels) == {"body.angle", "body.speed", "body.kinetic_energy", TORQUE}
 
 
 class BlowUp(Block):
@@ -92,7 +125,7 @@ class BlowUp(Block):
 
 def test_solver_failure_says_when_and_keeps_the_partial_result():
     with pytest.raises(SolverError) as e:
-        simulate(System([BlowUp("b")]), 2.0, 100.0, options=SolverOptions(chunk=10))
+        simulate(System([BlowUp("b")]), 2.0, 100.0, chunk=10)
     err = e.value
     assert 0.8 <= err.t_reached < 1.0
     assert "between t = 0.9" in str(err) and "kept up to t = 0.9" in str(err)
@@ -104,7 +137,7 @@ def test_solver_failure_says_when_and_keeps_the_partial_result():
 
 
 def test_results_round_trip_hdf5_mat_csv(tmp_path):
-    res = simulate(free_inertia(), 0.2, 100.0, inputs={"body.torque": 1.5}, meta={"problem": "unit-test"})
+    res = simulate(free_inertia(), 0.2, 100.0, inputs={TORQUE: 1.5}, meta={"problem": "unit-test"})
     path = res.save(tmp_path / "r.h5", group="ideal")
     res.save(path, group="other")
     back = Results.load(path, group="ideal")

@@ -10,14 +10,13 @@ import math
 import numpy as np
 import pytest
 
+from builders import J_RING, J_SUN, flat_table, planetary
 from linearize.identification import FitError, fit_parameters, load_record
-from workbench import InputError, SolverOptions, simulate
+from workbench import IDAS, InputError, simulate
 from workbench.components.mechanics import Inertia
 
-from test_dynamic_gear import J_RING, J_SUN, flat_table, planetary
-
 D_TRUE, FS, T_END, NOISE = 0.05, 20000.0, 0.03, 0.02
-X0 = {"mesh.sp1.deflection": 1e-6}
+X0 = {"gear.sp1.deflection": 1e-6}
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +27,7 @@ def decay(tmp_path_factory):
                            Inertia("ring", J_RING, angle_scale=1.0, speed_scale=1.0),
                            table_sp=flat_table(c), table_rp=flat_table(c), D=D_TRUE, backlash=0.0,
                            energy_outputs=False)
-    r = simulate(sys_, T_END, FS, x0=X0, options=SolverOptions(rtol=1e-9, atol=1e-10))
+    r = simulate(sys_, T_END, FS, x0=X0, solver=IDAS(rtol=1e-9, atol=1e-10))
     y = r["carrier.torque"]
     rms = float(np.sqrt(np.mean(y**2)))
     r.data["carrier.torque"] = y + NOISE * rms * np.random.default_rng(7).standard_normal(y.size)
@@ -110,8 +109,8 @@ def test_bad_records(decay, tmp_path):
         fit_parameters(sys_, t, x[:-1], "carrier.torque", spec, x0=X0)
     assert e.value.field == "record_x"
     with pytest.raises(InputError) as e:
-        fit_parameters(sys_, t, x, "carrier.torque", {"D": (0.02, 1e-4, 1.0, ["mesh.sp9.D"])}, x0=X0)
-    assert e.value.field == "mesh.sp9.D"
+        fit_parameters(sys_, t, x, "carrier.torque", {"D": (0.02, 1e-4, 1.0, ["gear.sp9.D"])}, x0=X0)
+    assert e.value.field == "gear.sp9.D"
     with pytest.raises(InputError, match="outside its bounds"):
         fit_parameters(sys_, t, x, "carrier.torque", {"D": (2.0, 1e-4, 1.0, names)}, x0=X0)
     with pytest.raises(InputError, match="allowed range"):

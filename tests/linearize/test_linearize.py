@@ -25,10 +25,10 @@ from linearize import (
     trim,
 )
 from linearize.planetary import PLANET_MODE
-from workbench import InputError, SolverOptions, System, simulate
-from workbench.block import Block, Equations, Parameter, Port, Variable
+from workbench import IDAS, InputError, System, simulate
+from workbench.block import Block, Equations, Flange, Parameter, Port, Variable
 from workbench.components.gear_geometry import planetary_pairs
-from workbench.components.mechanics import Inertia, MotionTarget
+from workbench.components.mechanics import Fixed, Inertia, MotionTarget, SpringDamper, TorqueActuator
 from workbench.components.planetary import DynamicPlanetaryGear, IdealPlanetaryGear, planet_names
 from workbench.control.pi import SpeedPI
 from workbench.maps.mesh_stiffness import MeshStiffnessTable, generate_mesh_stiffness
@@ -36,48 +36,22 @@ from workbench.units import deg_to_rad
 
 J_SUN, J_RING, J_CARRIER, J_PLANET, M_PLANET = 32.8e-3, 16.79e-3, 1.03e-3, 0.03e-3, 0.1
 SP, RP = planetary_pairs(19, 38, 95, 1e-3, deg_to_rad(20.0), deg_to_rad(20.0), 15e-3)
-PLANETS = planet_names(3)
-
-
-class Spring(Block):
-    """Torsional spring-damper between bodies a and b: T = k (θa − θb) + c (ωa − ωb), −T on a, +T on b."""
-
-    def __init__(self, name, k, c=0.0):
-        super().__init__(name, k=k, c=c)
-
-    def parameters(self):
-        return [Parameter("k", 1.0, "N m/rad", 0.0, 1e12), Parameter("c", 0.0, "N m s/rad", 0.0, 1e9)]
-
-    def inputs(self):
-        return [Port("angle_a", "rad"), Port("angle_b", "rad"), Port("speed_a", "rad/s"), Port("speed_b", "rad/s")]
-
-    def outputs(self):
-        return [Port("torque_a", "N m"), Port("torque_b", "N m")]
-
-    def equations(self, s):
-        T = s.p["k"] * (s.u["angle_a"] - s.u["angle_b"]) + s.p["c"] * (s.u["speed_a"] - s.u["speed_b"])
-        return Equations(out={"torque_a": -T, "torque_b": T})
-
-
-def spring_between(spring, a, b):
-    conns = [(f"{a.name}.angle", f"{spring}.angle_a"), (f"{b.name}.angle", f"{spring}.angle_b"),
-             (f"{a.name}.speed", f"{spring}.speed_a"), (f"{b.name}.speed", f"{spring}.speed_b"),
-             (f"{spring}.torque_a", f"{a.name}.{a.torque_input}"), (f"{spring}.torque_b", f"{b.name}.{b.torque_input}")]
-    return conns
-
+PLANETS = [f"gear.{p}" for p in planet_names(3)]
+WHEELS = ("sun", "ring")
 
 J1, J2, K, C = 0.02, 0.05, 1.0e4, 0.5
 
 
 def two_inertia():
     b1, b2 = Inertia("b1", J1, angle_scale=1.0, speed_scale=10.0), Inertia("b2", J2, angle_scale=1.0, speed_scale=10.0)
-    return System([b1, b2, Spring("spring", K, C)], spring_between("spring", b1, b2), name="two-inertia")
+    return System([b1, b2, SpringDamper("spring", c=K, d=C)], [("b1.flange", "spring.a"), ("spring.b", "b2.flange")],
+                  name="two-inertia")
 
 
 # ----------------------------------------------------------------- closed forms
 def test_free_free_two_inertia_matches_closed_form():
     sys_ = two_inertia()
-    model = linearize(sys_, operating_point(sys_), inputs=["b1.torque", "spring.k"], outputs=["b1.speed", "b2.speed"])
+    model = linearize(sys_, operating_point(sys_), inputs=["b1.torque", "spring.c"], outputs=["b1.speed", "b2.speed"])
     J_eff = J1 * J2 / (J1 + J2)
     f0 = math.sqrt(K * (1 / J1 + 1 / J2)) / (2 * math.pi)
     zeta = C / (2 * math.sqrt(K * J_eff))
@@ -91,29 +65,28 @@ def test_free_free_two_inertia_matches_closed_form():
     # kinetic energy of the relative mode: J1 v1^2 : J2 v2^2 with J1 v1 = -J2 v2, so shares J2 : J1
     assert osc[0].kinetic_energy_share["b1"] == pytest.approx(J2 / (J1 + J2), rel=1e-6)
     assert osc[0].shape["b2.angle"].real == pytest.approx(-J1 / J2, rel=1e-6)
-    # B: a torque injected at b1 (summing port) accelerates b1 by 1/J1; the stiffness k as an input acts on nothing at rest
+    # B: a torque injected at b1 accelerates b1 by 1/J1; the stiffness c as an input acts on nothing at rest
     i_speed = model.index("state", "b1.speed")
     assert model.B[i_speed, 0] == pytest.approx(1 / J1, rel=1e-12)
     assert np.allclose(model.B[:, 1], 0.0)
-    # physical units: d(b1.speed)/dt per rad of b1.angle = -K / J1
-    assert model.A[i_speed, model.index("state", "b1.angle")] == pytest.approx(-K / J1, rel=1e-12)
+    # physical units: d(b1.speed)/dt per rad of twist (b2 - b1) = K / J1
+    assert model.A[i_speed, model.index("state", "spring.twist")] == pytest.approx(K / J1, rel=1e-12)
+    assert model.elastic == {"spring": pytest.approx(K)} and model.elastic_kinds == {"spring": "shaft"}
 
 
 def test_geared_two_inertia_matches_referred_inertia():
     """Ideal planetary (carrier held) with a spring from the ring to ground: f = sqrt(k / J_ref,ring) / 2 pi."""
     k = 2.0e4
     sun, ring = Inertia("sun", J_SUN, angle_scale=1.0, speed_scale=10.0), Inertia("ring", J_RING, angle_scale=1.0, speed_scale=10.0)
-    carrier, ground = MotionTarget("carrier", J_CARRIER), MotionTarget("ground")
-    planets = [Inertia(p, J_PLANET, angle_scale=1.0, speed_scale=10.0) for p in PLANETS]
-    gear = IdealPlanetaryGear("gear", 19, 38, 95, 3, m_n=1e-3)
-    bodies = {b.name: b for b in [sun, ring, carrier, *planets]}
-    sys_ = System([sun, ring, carrier, ground, *planets, gear, Spring("spring", k)],
-                  gear.connect(bodies) + spring_between("spring", ring, ground))
+    gear = IdealPlanetaryGear("gear", 19, 38, 95, 3, m_n=1e-3, J_planet=J_PLANET, planet_angle_scale=1.0, planet_speed_scale=10.0)
+    sys_ = System([sun, ring, MotionTarget("carrier", J_CARRIER), Fixed("ground"), gear, SpringDamper("spring", c=k)],
+                  [("sun.flange", "gear.sun"), ("ring.flange", "gear.ring"), ("carrier.flange", "gear.carrier"),
+                   ("ring.flange", "spring.a"), ("spring.b", "ground.flange")])
     assert sys_.z.numel() == 4  # constraint forces, eliminated by the linearisation
     model = linearize(sys_, operating_point(sys_), outputs=["ring.speed", "gear.sun_torque"])
     J_ref = J_RING + J_SUN * (95 / 19) ** 2 + 3 * J_PLANET * (95 / 38) ** 2
     f0 = math.sqrt(k / J_ref) / (2 * math.pi)
-    modes = model.modes()
+    modes = model.modes(wheels=WHEELS)
     osc = [m for m in modes if m.damped_frequency_Hz > 0]
     assert len(osc) == 1
     assert osc[0].frequency_Hz == pytest.approx(f0, rel=1e-3)
@@ -126,11 +99,11 @@ def test_geared_two_inertia_matches_referred_inertia():
 
 
 def planetary(table_sp, table_rp, **gear_options):
-    bodies = [Inertia("sun", J_SUN, angle_scale=1.0, speed_scale=1.0), Inertia("ring", J_RING, angle_scale=1.0, speed_scale=1.0),
-              MotionTarget("carrier", J_CARRIER), *[Inertia(p, J_PLANET, angle_scale=1.0, speed_scale=100.0) for p in PLANETS]]
-    gear = DynamicPlanetaryGear(SP, RP, 3, table_sp, table_rp, J_sun=J_SUN, J_ring=J_RING, J_planet=J_PLANET,
-                                m_planet=M_PLANET, **gear_options)
-    return System(bodies + gear.blocks, gear.connect({b.name: b for b in bodies})), gear
+    gear = DynamicPlanetaryGear("gear", SP, RP, 3, table_sp, table_rp, J_planet=J_PLANET, m_planet=M_PLANET,
+                                planet_angle_scale=1.0, planet_speed_scale=100.0, **gear_options)
+    blocks = [Inertia("sun", J_SUN, angle_scale=1.0, speed_scale=1.0), Inertia("ring", J_RING, angle_scale=1.0, speed_scale=1.0),
+              MotionTarget("carrier", J_CARRIER), gear]
+    return System(blocks, [("sun.flange", "gear.sun"), ("ring.flange", "gear.ring"), ("carrier.flange", "gear.carrier")]), gear
 
 
 def lumped_frequencies(k_sp, k_rp):
@@ -147,7 +120,7 @@ def at_rest(sys_, gear, preload=1e-9):
 
 
 def elastic(model):
-    modes = model.modes()
+    modes = model.modes(wheels=WHEELS)
     return modes, np.array(sorted(m.frequency_Hz for m in modes if m.damped_frequency_Hz > 1.0))
 
 
@@ -163,9 +136,9 @@ def test_dynamic_planetary_at_rest_matches_lumped_model():
     assert sum(m.label == "rigid-body" for m in modes) == 1
     labels = {m.label for m in modes if m.damped_frequency_Hz > 1.0}
     assert labels == {GEAR_MODE, PLANET_MODE}
-    gm = model.gear_mode()
+    gm = model.gear_mode(WHEELS)
     assert gm.frequency_Hz == pytest.approx(want[0], rel=1e-3)
-    assert model.meshes["mesh.sp1"] == pytest.approx(c, rel=1e-9)  # tangent mesh stiffness
+    assert model.meshes["gear.sp1"] == pytest.approx(c, rel=1e-9)  # tangent mesh stiffness
     assert sum(gm.elastic_energy_share.values()) == pytest.approx(1.0)
     assert gm.energy_ratio == pytest.approx(1.0, rel=1e-3)  # undamped: peak elastic = peak kinetic energy
 
@@ -182,7 +155,7 @@ def test_mesh_average_is_the_mean_stiffness_and_frozen_the_local_one():
     _, f_avg = elastic(avg)
     np.testing.assert_allclose(f_frozen, lumped_frequencies(1.2 * c0, 1.2 * c0), rtol=1e-3)
     np.testing.assert_allclose(f_avg, lumped_frequencies(c0, c0), rtol=1e-3)
-    assert avg.meshes["mesh.rp2"] == pytest.approx(c0, rel=1e-9)
+    assert avg.meshes["gear.rp2"] == pytest.approx(c0, rel=1e-9)
 
 
 # ----------------------------------------------------------------- against the nonlinear model
@@ -216,30 +189,32 @@ def test_jacobian_matches_finite_differences_of_the_dae():
 
 
 class QuadraticDrag(Block):
-    """T = −c_d ω |ω| on a body (N m)."""
+    """T = −c_d ω |ω| on the body at its flange (N m)."""
 
     def __init__(self, name, c_d):
         super().__init__(name, c_d=c_d)
 
+    def flanges(self):
+        return [Flange("flange")]
+
     def parameters(self):
         return [Parameter("c_d", 0.0, "N m s^2/rad^2", 0.0, 1e6)]
-
-    def inputs(self):
-        return [Port("speed", "rad/s")]
 
     def outputs(self):
         return [Port("torque", "N m")]
 
     def equations(self, s):
-        w = s.u["speed"]
-        return Equations(out={"torque": -s.p["c_d"] * w * abs(w)})
+        w = s.flange("flange").speed
+        T = -s.p["c_d"] * w * abs(w)
+        return Equations(torque={"flange": -T}, out={"torque": T})
 
 
 def test_trim_and_step_response_match_the_nonlinear_simulation():
     J, w0 = 0.05, 100.0
     body = Inertia("w", J, angle_scale=100.0, speed_scale=100.0)
-    sys_ = System([body, SpeedPI("pi", kp=1.4, ki=20.0, torque_max=100.0), QuadraticDrag("drag", 1e-3)],
-                  [("w.speed", "pi.speed"), ("w.speed", "drag.speed"), ("pi.torque", "w.torque"), ("drag.torque", "w.torque")])
+    sys_ = System([body, SpeedPI("pi", kp=1.4, ki=20.0, torque_max=100.0), QuadraticDrag("drag", 1e-3), TorqueActuator("m")],
+                  [("w.speed", "pi.speed"), ("pi.torque", "m.torque_ref"), ("m.flange", "w.flange"), ("drag.flange", "w.flange")],
+                  external=["pi.reference"])
     op = trim(sys_, fixed={"pi.reference": w0}, free=["w.speed", "pi.integral"], guess={"w.speed": 90.0})
     assert op["w.speed"] == pytest.approx(w0, rel=1e-9)
     assert op["pi.integral"] == pytest.approx(1e-3 * w0**2, rel=1e-9)  # integrator carries the drag
@@ -249,9 +224,9 @@ def test_trim_and_step_response_match_the_nonlinear_simulation():
 
     dw, T, fs = 0.05, 0.5, 2000.0
     x0 = {"w.speed": op["w.speed"], "pi.integral": op["pi.integral"]}
-    opts = SolverOptions(rtol=1e-10, atol=1e-10)
-    base = simulate(sys_, T, fs, inputs={"pi.reference": w0}, x0=x0, options=opts)
-    step = simulate(sys_, T, fs, inputs={"pi.reference": lambda t: np.where(t >= 0.0, w0 + dw, w0)}, x0=x0, options=opts)
+    opts = IDAS(rtol=1e-10, atol=1e-10)
+    base = simulate(sys_, T, fs, inputs={"pi.reference": w0}, x0=x0, solver=opts)
+    step = simulate(sys_, T, fs, inputs={"pi.reference": lambda t: np.where(t >= 0.0, w0 + dw, w0)}, x0=x0, solver=opts)
     nonlinear = (step["w.speed"] - base["w.speed"]) / dw
     lin = control.step_response(model.to_control(), T=base.t).outputs.reshape(-1)
     assert np.max(np.abs(lin)) > 0.5
@@ -265,7 +240,7 @@ def test_poles_equal_python_control_and_frequency_response():
     sys_ = two_inertia()
     model = linearize(sys_, operating_point(sys_), inputs=["b1.torque"], outputs=["b1.speed", "b2.angle"])
     ss = model.to_control()
-    assert ss.state_labels == ["b1_angle", "b1_speed", "b2_angle", "b2_speed"]
+    assert ss.state_labels == ["b1_angle", "b1_speed", "b2_angle", "b2_speed", "spring_twist"]
     np.testing.assert_allclose(np.sort_complex(model.poles()), np.sort_complex(control.poles(ss)), rtol=1e-9, atol=1e-9)
     f = np.array([1.0, 50.0, 112.0, 300.0])
     fr = frequency_response(model, "b1.torque", "b2.angle", f)
@@ -286,10 +261,10 @@ def test_campbell_crossings():
 
 def test_snapshot_of_a_run():
     sys_ = two_inertia()
-    r = simulate(sys_, 0.02, 1000.0, x0={"b1.angle": 1e-3})
+    r = simulate(sys_, 0.02, 1000.0, x0={"spring.twist": 1e-3})
     op = snapshot(sys_, r, 0.0105)
-    assert op["b1.angle"] == pytest.approx(r.at("b1.angle", 0.0105))
-    assert op["spring.k"] == K and op.t == 0.0105
+    assert op["b1.angle"] == pytest.approx(r.at("b1.angle", 0.0105)) and op["b1.angle"] != 0.0
+    assert op["spring.c"] == K and op.t == 0.0105
     assert op.x_names == tuple(sys_.x_names)
     np.testing.assert_allclose(op.scaled(sys_)[0], op.x / sys_.x_scale)
     with pytest.raises(AttributeError):
@@ -308,21 +283,19 @@ def test_bad_input():
     with pytest.raises(InputError) as e:
         linearize(sys_, operating_point(sys_), stiffness="averaged")
     assert e.value.field == "stiffness"
-    with pytest.raises(InputError, match="no GearMesh"):
+    with pytest.raises(InputError, match="gear meshes.*has none"):
         linearize(sys_, operating_point(sys_), stiffness="mesh-average")
-    with pytest.raises(InputError, match="unknown input"):
+    with pytest.raises(InputError, match="unknown input .*'b3.torque'.*b1.torque"):
         linearize(sys_, operating_point(sys_), inputs=["b3.torque"])
-    with pytest.raises(InputError, match="single source"):
-        linearize(sys_, operating_point(sys_), inputs=["spring.angle_a"])
 
     # trim that cannot converge: a constant torque on a free body has no steady speed
-    lone = System([Inertia("b", 1.0)])
+    lone = System([Inertia("b", 1.0), TorqueActuator("m")], [("m.flange", "b.flange")], external=["m.torque_ref"])
     with pytest.raises(TrimError) as e:
-        trim(lone, fixed={"b.torque": 2.0}, free=["b.speed"])
+        trim(lone, fixed={"m.torque_ref": 2.0}, free=["b.speed"])
     assert e.value.worst_equation == "d/dt b.speed"
     assert e.value.residual_norm > 1e-6 and "residual norm" in str(e.value) and "d/dt b.speed" in str(e.value)
     # ... and a Newton run cut short: the residual it ends with is reported
-    dragged = System([Inertia("b", 1.0), QuadraticDrag("drag", 1.0)], [("b.speed", "drag.speed"), ("drag.torque", "b.torque")])
+    dragged = System([Inertia("b", 1.0), QuadraticDrag("drag", 1.0)], [("drag.flange", "b.flange")])
     with pytest.raises(TrimError) as e:
         trim(dragged, fixed={"drag.c_d": 1e-3}, free=["b.speed"], guess={"b.speed": 1.0}, max_iter=2)
     assert e.value.worst_equation == "d/dt b.speed" and e.value.residual_norm > 1e-9

@@ -14,32 +14,17 @@ import numpy as np
 import pytest
 
 from linearize.planetary import planetary_torsional_model
-from workbench import InputError, SolverOptions, System, simulate
-from workbench.components.gear_geometry import planetary_pairs
+from builders import J_CARRIER, J_PLANET, J_RING, J_SUN, M_PLANET, PLANETS, RP, SP, flat_table, planetary
+from workbench import InputError
+from workbench import simulate
 from workbench.components.mechanics import Inertia, MotionTarget, TorqueRamp
 from workbench.components.mesh import GearMesh, helical_force_components
-from workbench.components.planetary import DynamicPlanetaryGear, check_planet_angles, mesh_phases, planet_names
+from workbench.components.planetary import DynamicPlanetaryGear, check_planet_angles, mesh_phases
 from workbench.maps.mesh_stiffness import MeshStiffnessTable, generate_mesh_stiffness
-from workbench.simulate import TableClampWarning
+from workbench.solvers import TableClampWarning
 from workbench.units import deg_to_rad
 
-J_SUN, J_RING, J_CARRIER, J_PLANET, M_PLANET = 32.8e-3, 16.79e-3, 1.03e-3, 0.03e-3, 0.1
-SP, RP = planetary_pairs(19, 38, 95, 1e-3, deg_to_rad(20.0), deg_to_rad(20.0), 15e-3)
-PLANETS = planet_names(3)
 LOADS = (0.0, 5.0, 10.0, 20.0, 40.0, 70.0, 100.0, 150.0, 200.0, 300.0, 500.0, 800.0)
-
-
-def flat_table(c):
-    return MeshStiffnessTable([0.0, math.pi], [0.0, 1e4], np.full((2, 2), c))
-
-
-def planetary(sun, ring, *, table_sp, table_rp, extra=(), conns=(), **gear_options):
-    """Carrier held; ``sun``/``ring`` are body blocks (Inertia or MotionTarget)."""
-    bodies = [sun, ring, MotionTarget("carrier", J_CARRIER),
-              *[Inertia(p, J_PLANET, angle_scale=1.0, speed_scale=100.0) for p in PLANETS]]
-    gear = DynamicPlanetaryGear(SP, RP, 3, table_sp, table_rp, J_sun=J_SUN, J_ring=J_RING, J_planet=J_PLANET,
-                                m_planet=M_PLANET, **gear_options)
-    return System(bodies + gear.blocks + list(extra), gear.connect({b.name: b for b in bodies}) + list(conns)), gear
 
 
 def peak_frequency(x, fs, f_lo, f_hi):
@@ -68,8 +53,7 @@ def test_free_vibration_matches_analytic_eigenvalues():
     c, fs = 5.0e7, 25000.0
     sys_, _ = planetary(Inertia("sun", J_SUN, angle_scale=1.0, speed_scale=1.0), Inertia("ring", J_RING, angle_scale=1.0, speed_scale=1.0),
                         table_sp=flat_table(c), table_rp=flat_table(c), D=0.0, backlash=0.0)
-    r = simulate(sys_, 0.4, fs, x0={"mesh.sp1.deflection": 1e-6, "mesh.rp2.deflection": 0.5e-6},
-                 options=SolverOptions(rtol=1e-8, atol=1e-9))
+    r = simulate(sys_, 0.4, fs, x0={"gear.sp1.deflection": 1e-6, "gear.rp2.deflection": 0.5e-6}, rtol=1e-8, atol=1e-9)
     model = planetary_torsional_model(
         J_sun=J_SUN, J_ring=J_RING, J_carrier=J_CARRIER, J_planet=J_PLANET, m_planet=M_PLANET,
         r_b_sun=SP.base_radius1, r_b_ring=abs(RP.base_radius2), r_b_planet=SP.base_radius2,
@@ -77,7 +61,7 @@ def test_free_vibration_matches_analytic_eigenvalues():
     f = sorted({round(m.frequency_Hz, 6) for m in model.modes() if m.frequency_Hz > 1.0})
     gear_mode, planet_modes = f[0], f[1:]
     assert peak_frequency(r["ring.speed"], fs, 100.0, 2000.0) == pytest.approx(gear_mode, rel=5e-3)
-    found = [peak_frequency(r["planet1.speed"], fs, fm - 12.0, fm + 12.0) for fm in planet_modes]
+    found = [peak_frequency(r["gear.planet1.speed"], fs, fm - 12.0, fm + 12.0) for fm in planet_modes]
     for got, want in zip(found, planet_modes):
         assert got == pytest.approx(want, rel=5e-3)
     # no damping: energy is conserved up to the BDF method's own numerical damping of the
@@ -87,16 +71,16 @@ def test_free_vibration_matches_analytic_eigenvalues():
 
 
 def _meshes():
-    return [f"mesh.{s}{k}" for s in ("sp", "rp") for k in (1, 2, 3)]
+    return [f"gear.{s}{k}" for s in ("sp", "rp") for k in (1, 2, 3)]
 
 
 def _static(tangential_errors=None):
     """Sun held, ring loaded with 10 N m, heavy damping to settle; returns the final sun-mesh forces."""
     sys_, _ = planetary(MotionTarget("sun", J_SUN), Inertia("ring", J_RING, angle_scale=1.0, speed_scale=1.0),
                         table_sp=flat_table(5e7), table_rp=flat_table(5e7), D=0.5, tangential_errors=tangential_errors,
-                        extra=[TorqueRamp("load", 10.0, 0.02)], conns=[("load.torque", "ring.torque")])
-    r = simulate(sys_, 0.25, 2000.0, options=SolverOptions(rtol=1e-9, atol=1e-10))
-    return r, np.array([r[f"mesh.sp{k}.force"][-1] for k in (1, 2, 3)])
+                        extra=[TorqueRamp("load", 10.0, 0.02)], conns=[("load.flange", "ring.flange")])
+    r = simulate(sys_, 0.25, 2000.0, rtol=1e-9, atol=1e-10)
+    return r, np.array([r[f"gear.sp{k}.force"][-1] for k in (1, 2, 3)])
 
 
 def test_static_load_sharing_equal_planets():
@@ -125,15 +109,16 @@ def _constant_speed_run(phasing, full=False, w_sun=100.0):
     fs = 20000.0
     ring = Inertia("ring", J_RING, angle_scale=1.0, speed_scale=10.0)
     sys_, gear = planetary(MotionTarget("sun", J_SUN, speed=w_sun), ring, table_sp=table_sp, table_rp=table_rp,
-                           D=0.3, phasing=phasing, extra=[TorqueRamp("load", 10.0, 1e-3)], conns=[("load.torque", "ring.torque")])
+                           D=0.3, phasing=phasing, extra=[TorqueRamp("load", 10.0, 1e-3)], conns=[("load.flange", "ring.flange")])
     x0 = {"ring.speed": -w_sun * 19 / 95, **{f"{p}.speed": -w_sun * 19 / 38 for p in PLANETS}}
     x0 |= {f"{m}.deflection": 1.5e-6 for m in gear.meshes}
-    r = simulate(sys_, 0.3, fs, x0=x0, options=SolverOptions(rtol=1e-7, atol=1e-8))
+    r = simulate(sys_, 0.3, fs, x0=x0, rtol=1e-7, atol=1e-8)
     if full:
         return r
     m = r.t >= 0.15
-    sun_torque = sum(r[f"mesh.sp{k}.wheel_torque"] for k in (1, 2, 3))[m]
-    ring_torque = sum(r[f"mesh.rp{k}.wheel_torque"] for k in (1, 2, 3))[m]
+    sun_torque = r["gear.sun_torque"][m]
+    ring_torque = r["gear.ring_torque"][m]
+    np.testing.assert_allclose(sun_torque, sum(r[f"gear.sp{k}.wheel_torque"] for k in (1, 2, 3))[m], rtol=1e-12)
     f_mesh = 19 * w_sun / (2 * math.pi)
     return sun_torque, ring_torque, fs, f_mesh
 
@@ -189,14 +174,14 @@ def test_power_balance_with_varying_stiffness():
     ring = Inertia("ring", J_RING, angle_scale=10.0, speed_scale=100.0)
     sys_, gear = planetary(sun, ring, table_sp=table_sp, table_rp=table_rp, D=0.05,
                            extra=[TorqueRamp("drive", 3.0, 0.05), TorqueRamp("load", 10.0, 0.05)],
-                           conns=[("drive.torque", "sun.torque"), ("load.torque", "ring.torque")])
+                           conns=[("drive.flange", "sun.flange"), ("load.flange", "ring.flange")])
     x0 = {"sun.speed": 200.0, "ring.speed": -40.0, **{f"{p}.speed": -100.0 for p in PLANETS}}
-    r = simulate(sys_, 0.15, 40000.0, x0=x0, options=SolverOptions(rtol=1e-8, atol=1e-9))
+    r = simulate(sys_, 0.15, 40000.0, x0=x0, rtol=1e-8, atol=1e-9)
 
     def integral(p):
         return np.sum(0.5 * (p[1:] + p[:-1]) * np.diff(r.t))
 
-    p_ext = r["drive.torque"] * r["sun.speed"] + r["load.torque"] * r["ring.speed"] + r["carrier.power_in"]
+    p_ext = r["drive.power"] + r["load.power"] + r["carrier.power_in"]
     ekin = sum(r[f"{b}.kinetic_energy"] for b in ["sun", "ring", *PLANETS])
     V = sum(r[f"{m}.elastic_energy"] for m in gear.meshes)
     damp = integral(sum(r[f"{m}.damping_power"] for m in gear.meshes))
@@ -214,25 +199,25 @@ def test_table_clamping_is_counted_and_warned():
         r, F = _static_with(table)
     info = r.meta["table_clamping"]
     assert set(info) == {f"{m}.load_clamp" for m in _meshes()}
-    rec = info["mesh.rp1.load_clamp"]
+    rec = info["gear.rp1.load_clamp"]
     assert 0.5 < rec["fraction"] < 1.0
-    assert rec["max"] == pytest.approx(np.max(r["mesh.rp1.load"]) - 50.0, rel=1e-6)
+    assert rec["max"] == pytest.approx(np.max(r["gear.rp1.load"]) - 50.0, rel=1e-6)
     assert F[0] == pytest.approx(10.0 / (3 * abs(RP.base_radius2) * math.cos(RP.beta_b)), rel=1e-3)  # still in balance
 
 
 def _static_with(table):
     sys_, _ = planetary(MotionTarget("sun", J_SUN), Inertia("ring", J_RING, angle_scale=1.0, speed_scale=1.0),
                         table_sp=table, table_rp=table, D=0.5,
-                        extra=[TorqueRamp("load", 10.0, 0.02)], conns=[("load.torque", "ring.torque")])
-    r = simulate(sys_, 0.2, 2000.0, options=SolverOptions(rtol=1e-9, atol=1e-10))
-    return r, np.array([r[f"mesh.rp{k}.force"][-1] for k in (1, 2, 3)])
+                        extra=[TorqueRamp("load", 10.0, 0.02)], conns=[("load.flange", "ring.flange")])
+    r = simulate(sys_, 0.2, 2000.0, rtol=1e-9, atol=1e-10)
+    return r, np.array([r[f"gear.rp{k}.force"][-1] for k in (1, 2, 3)])
 
 
 def test_bad_input():
     t = flat_table(5e7)
     with pytest.raises(InputError) as e:
-        GearMesh("mesh.x", SP, t, J_SUN, J_PLANET, D=-0.1)
-    assert e.value.field == "mesh.x.D"
+        GearMesh("gear.x", SP, t, D=-0.1)
+    assert e.value.field == "gear.x.D"
     with pytest.raises(InputError) as e:
         check_planet_angles(19, 95, [0.0, deg_to_rad(100.0), deg_to_rad(240.0)])
     assert e.value.field == "planet_angles" and "planet 2" in str(e.value)
@@ -240,8 +225,8 @@ def test_bad_input():
     with pytest.raises(InputError, match="unknown mesh phasing"):
         mesh_phases(19, 95, [0.0], "random")
     with pytest.raises(InputError) as e:
-        DynamicPlanetaryGear(SP, RP, 3, t, t, J_sun=J_SUN, J_ring=J_RING, J_planet=J_PLANET, tangential_errors=[0.0])
+        DynamicPlanetaryGear("gear", SP, RP, 3, t, t, J_planet=J_PLANET, tangential_errors=[0.0])
     assert e.value.field == "tangential_errors"
     steep = MeshStiffnessTable([0.0, math.pi], [0.0, 10.0, 20.0], [[1e7, 1e8, 1e9]] * 2)
     with pytest.raises(InputError, match="grows too fast"):
-        GearMesh("mesh.y", SP, steep, J_SUN, J_PLANET)
+        GearMesh("gear.y", SP, steep)

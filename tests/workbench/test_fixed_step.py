@@ -5,11 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from workbench import Block, Equations, InputError, SolverError, SolverOptions, System, Variable, simulate
+from workbench import RK4, Block, Equations, InputError, SolverError, System, Variable, simulate
 from workbench.codegen import CompiledFunction
-from workbench.components.mechanics import Inertia
-from workbench.fixed_step import FixedStepOptions, simulate_fixed_step
-from problems.kinelectric import startup_problem_torque_sources as startup_problem
+from workbench.components.mechanics import Inertia, TorqueActuator
 
 
 class Oscillator(Block):
@@ -25,17 +23,19 @@ class Oscillator(Block):
 
 @pytest.mark.parametrize("compile_", [True, False])
 def test_oscillator_against_the_analytic_solution(compile_):
-    r = simulate_fixed_step(System([Oscillator("o")]), 0.02, 80e3, options=FixedStepOptions(substeps=2, chunk=300, compile=compile_))
+    r = simulate(System([Oscillator("o")]), 0.02, 80e3, solver=RK4(substeps=2, chunk=300, compile=compile_))
     np.testing.assert_allclose(r["o.x"], np.cos(2 * math.pi * 500.0 * r.t), atol=1e-6)
-    assert r.meta["solver"]["solver"] == "rk4-fixed" and r.meta["stats"]["compiled"] is compile_
+    assert r.meta["solver"]["solver"] == "rk4" and r.meta["stats"]["compiled"] is compile_
+    assert r.meta["solver"]["step_s"] == pytest.approx(1 / 160e3)
 
 
 def test_inputs_are_held_per_sample_like_simulate():
     J, fs = 2.0, 50.0
     torque = lambda t: np.sin(7.0 * t) + (t > 0.3)  # noqa: E731
-    sys_ = System([Inertia("body", J, angle_scale=1.0, speed_scale=1.0)])
-    a = simulate_fixed_step(sys_, 1.0, fs, inputs={"body.torque": torque}, options=FixedStepOptions(substeps=1, chunk=7))
-    b = simulate(sys_, 1.0, fs, inputs={"body.torque": torque}, options=SolverOptions(rtol=1e-10, atol=1e-10))
+    sys_ = System([Inertia("body", J, angle_scale=1.0, speed_scale=1.0), TorqueActuator("m")], [("m.flange", "body.flange")],
+                  external=["m.torque_ref"])
+    a = simulate(sys_, 1.0, fs, inputs={"m.torque_ref": torque}, solver=RK4(substeps=1, chunk=7))
+    b = simulate(sys_, 1.0, fs, inputs={"m.torque_ref": torque}, rtol=1e-10, atol=1e-10)
     np.testing.assert_allclose(a["body.speed"], b["body.speed"], atol=1e-9)
 
 
@@ -53,16 +53,6 @@ def test_compiled_equals_virtual_machine():
         a(np.zeros(5), 1.0)
 
 
-def test_dynamic_start_up_matches_idas():
-    """First 0.3 s of the dynamic-gear start-up: carrier torque and a mesh force against a tight IDAS run."""
-    pr = startup_problem()
-    ref = pr.run("dynamic", t_end=0.3, fs=20e3, options=SolverOptions(rtol=1e-9, atol=1e-9))
-    fx = simulate_fixed_step(pr.system("dynamic"), 0.3, 20e3, options=FixedStepOptions(substeps=4, chunk=2000))
-    rms = np.sqrt(np.mean((fx["carrier.torque"] - ref["carrier.torque"]) ** 2))
-    assert rms < 1e-3 * np.sqrt(np.mean(ref["carrier.torque"] ** 2))
-    assert np.max(np.abs(fx["mesh.sp1.force"] - ref["mesh.sp1.force"])) < 0.05  # N, of about 80 N
-
-
 def test_divergence_is_reported_with_the_partial_result():
     class Unstable(Block):
         def states(self):
@@ -72,6 +62,6 @@ def test_divergence_is_reported_with_the_partial_result():
             return Equations(ode={"x": s.x["x"] ** 3})
 
     with pytest.raises(SolverError, match="non-finite") as e:
-        simulate_fixed_step(System([Unstable("u")]), 2.0, 100.0, options=FixedStepOptions(chunk=10, compile=False))
+        simulate(System([Unstable("u")]), 2.0, 100.0, solver=RK4(chunk=10, compile=False))
     assert 0.4 < e.value.t_reached < 0.6  # x = 1/sqrt(1 - 2t) escapes at t = 0.5 s
     assert e.value.partial.t[-1] == pytest.approx(e.value.t_reached)

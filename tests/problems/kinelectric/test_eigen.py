@@ -5,10 +5,11 @@ import math
 
 import pytest
 
-from linearize.calibration import CarrierHeldRotationalModel, fit_frequencies
+from linearize.calibration import fit_frequencies
 from problems.kinelectric import KinelectricDrive
-from problems.kinelectric.eigen import (StiffnessPoint, fit_stiffness, linearize_at, model_frequency,
-                                        reduced_model, run_for_snapshots, stiffness_point)
+from problems.kinelectric.calibration import (WHEELS, StiffnessPoint, fit_stiffness, linearize_at, model_frequency,
+                                              reduced_model, run_for_snapshots, stiffness_point)
+from problems.kinelectric.reduced_model import CarrierHeldRotationalModel
 from problems.kinelectric.startup import StartupProblem
 from workbench.cli import main
 
@@ -67,8 +68,8 @@ def torque_source_run():
 def test_gear_mode_damping_against_the_analytic_value_and_design(torque_source_run):
     pb, res = torque_source_run
     lm = linearize_at(pb.system("dynamic"), res, 0.2, outputs=[])
-    g = lm.gear_mode()
-    k_sp, k_rp = lm.meshes["mesh.sp1"], lm.meshes["mesh.rp1"]
+    g = lm.gear_mode(WHEELS)
+    k_sp, k_rp = lm.meshes["gear.sp1"], lm.meshes["gear.rp1"]
     red = reduced_model(pb.drive)
     # the NLP's closed-form model against the full linearisation
     assert red.frequency_Hz(k_sp, k_rp) == pytest.approx(g.frequency_Hz, rel=1e-3)
@@ -77,7 +78,7 @@ def test_gear_mode_damping_against_the_analytic_value_and_design(torque_source_r
     # D = 0.05 on each mesh's own reference mass: zeta = D sum e_i omega/omega_i
     zeta = red.damping_ratio(k_sp, k_rp, pb.drive.damping_factor)
     assert g.damping_ratio == pytest.approx(zeta, rel=0.02)
-    assert g.damping_ratio == pytest.approx(0.007, rel=0.1)  # DESIGN.md: "zeta ~ 0.007", far below D = 0.05
+    assert g.damping_ratio == pytest.approx(0.007, rel=0.1)  # the background estimate "zeta ~ 0.007", far below D = 0.05
     assert g.frequency_Hz == pytest.approx(468.0, rel=0.01)  # calibrated set (fitted with the machine drives)
 
 
@@ -98,10 +99,15 @@ def test_eigen_command_on_a_short_run_writes_summary(tmp_path, capsys):
     (["--at", "9"], "outside the run"),
     (["--at", "0.5", "--t-end", "0.3"], "outside the run"),
     (["--at", "-0.1"], "outside the run"),
-    (["--at", "0.1", "--keying", "torque"], "unknown keying"),
+    (["--at", "0.1", "--keying", "torque"], "invalid choice: 'torque'"),
+    (["--at", "0.1", "--wheels", "sun"], "unrecognized arguments: --wheels"),
 ])
 def test_eigen_bad_input(argv, text, tmp_path, capsys):
-    assert main(["eigen", "kinelectric-startup", *argv, "--out", str(tmp_path), "--quiet"]) == 2
+    try:
+        code = main(["eigen", "kinelectric-startup", *argv, "--out", str(tmp_path), "--quiet"])
+    except SystemExit as e:  # the study's own option parser (argparse) refused it
+        code = e.code
+    assert code == 2
     assert text in capsys.readouterr().err
 
 

@@ -1,4 +1,4 @@
-"""Tests of the PMSM flux/torque maps (workbench.maps.pmsm_maps) and their plots."""
+"""Tests of the PMSM flux/torque maps (workbench.maps.pmsm) and their plots."""
 
 from __future__ import annotations
 
@@ -9,19 +9,21 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from machine_data import TEST_PMSM
 from workbench.errors import InputError
-from workbench.maps.pmsm_maps import (
+from workbench.maps.pmsm import (
     CLAMP_NAMES,
     OUTPUT_NAMES,
     PmsmMaps,
-    SyntheticPmsmParams,
     default_period,
     iq_for_torque,
     linear_pmsm_maps,
+    read_pmsm_maps,
     synthetic_coenergy,
     synthetic_pmsm_maps,
     torque_ripple,
     torque_spectrum,
+    write_pmsm_maps,
 )
 
 P = 10
@@ -30,7 +32,7 @@ PSI_F, L_D, L_Q = 8e-3, 40e-6, 70e-6
 
 @pytest.fixture(scope="module")
 def syn():
-    return synthetic_pmsm_maps()
+    return synthetic_pmsm_maps(TEST_PMSM)
 
 
 @pytest.fixture(scope="module")
@@ -73,8 +75,8 @@ def test_linear_maps_reproduce_analytic_torque(lin, method):
 # ---------------------------------------------------- energy consistency
 def test_continuous_synthetic_machine_conserves_power():
     """P_in = copper loss + dW/dt + T omega along a trajectory, to rounding."""
-    f = synthetic_coenergy()
-    par = SyntheticPmsmParams()
+    par = TEST_PMSM
+    f = synthetic_coenergy(par)
     p, R = par.pole_pairs, par.R_s
     rng = np.random.default_rng(3)
     for _ in range(20):
@@ -166,7 +168,7 @@ def test_differential_inductance_positive_definite(syn):
 
 
 def test_synthetic_nominal_values():
-    par = SyntheticPmsmParams()
+    par = TEST_PMSM
     f = synthetic_coenergy(par)
     th = np.linspace(0, default_period(par.pole_pairs), 64, endpoint=False)
     res = f.map(th.size)(np.zeros(th.size), np.zeros(th.size), th)
@@ -181,11 +183,12 @@ def test_synthetic_nominal_values():
 
 
 # ------------------------------------------------------------- order spectrum
-def test_torque_orders_at_10Nm(syn):
-    par = SyntheticPmsmParams()
-    i_q = iq_for_torque(syn, 10.0, i_d=0.0)
+def test_torque_orders_at_the_reference_torque(syn):
+    par = TEST_PMSM
+    T_ref = par.ripple_ref_torque
+    i_q = iq_for_torque(syn, T_ref, i_d=0.0)
     orders, amp, _ = torque_spectrum(syn, 0.0, i_q)
-    assert amp[0] == pytest.approx(10.0, rel=1e-9)
+    assert amp[0] == pytest.approx(T_ref, rel=1e-9)
     designed = dict(zip(par.ripple_orders, par.ripple_amplitudes))
     for o, a in zip(orders[1:], amp[1:]):
         if o in designed:
@@ -194,12 +197,13 @@ def test_torque_orders_at_10Nm(syn):
             assert a < 1e-6, o  # N m: nothing else above 1e-5 % of the mean
     assert amp[list(orders).index(60)] > amp[list(orders).index(120)] > 3 * amp[list(orders).index(180)]
     rip = torque_ripple(syn, 0.0, i_q)
-    assert 0.004 < rip["half_pp_rel"] < 0.006
-    assert 0.002 < rip["rms_rel"] < 0.004
+    a = np.array(par.ripple_amplitudes)
+    assert rip["rms_rel"] == pytest.approx(math.sqrt(np.sum(a**2) / 2) / T_ref, rel=0.03)  # Parseval
+    assert rip["rms_rel"] / 2 < rip["half_pp_rel"] <= np.sum(a) / T_ref  # a zero-mean wave's bounds
 
 
 def test_ripple_design_follows_parameters():
-    par = dataclasses.replace(SyntheticPmsmParams(), ripple_orders=(60, 120),
+    par = dataclasses.replace(TEST_PMSM, ripple_orders=(60, 120),
                               ripple_amplitudes=(0.05, 0.03), ripple_phases=(0.0, 0.0),
                               ripple_ref_torque=20.0)
     m = synthetic_pmsm_maps(par, n_id=12, n_iq=40, n_theta=24)
@@ -288,21 +292,21 @@ def _same(a: PmsmMaps, b: PmsmMaps, rtol=1e-12):
 
 @pytest.fixture(scope="module")
 def small():
-    return synthetic_pmsm_maps(n_id=6, n_iq=5, n_theta=12)
+    return synthetic_pmsm_maps(TEST_PMSM, n_id=6, n_iq=5, n_theta=12)
 
 
 def test_npz_roundtrip(small, tmp_path):
-    _same(small, PmsmMaps.from_npz(small.save_npz(tmp_path / "m.npz")))
+    _same(small, read_pmsm_maps(write_pmsm_maps(small, tmp_path / "m.npz")))
 
 
 def test_mat_roundtrip_and_names(small, tmp_path):
-    _same(small, PmsmMaps.from_mat(small.save_mat(tmp_path / "m.mat")))
+    _same(small, read_pmsm_maps(write_pmsm_maps(small, tmp_path / "m.mat")))
     import scipy.io
 
     scipy.io.savemat(tmp_path / "s.mat", {
         "idVec": small.i_d, "iqVec": small.i_q, "thetaVec": np.rad2deg(small.theta),
         "FluxD": small.psi_d, "FluxQ": small.psi_q, "Torque": small.T})
-    m = PmsmMaps.from_mat(tmp_path / "s.mat", theta_unit="deg", pole_pairs=10,
+    m = read_pmsm_maps(tmp_path / "s.mat", theta_unit="deg", pole_pairs=10,
                           names={"i_d": "idVec", "i_q": "iqVec", "theta": "thetaVec",
                                  "psi_d": "FluxD", "psi_q": "FluxQ", "T": "Torque"})
     _same(small, m, rtol=1e-12)
@@ -310,8 +314,8 @@ def test_mat_roundtrip_and_names(small, tmp_path):
 
 @pytest.mark.parametrize("unit", ["rad", "deg"])
 def test_csv_roundtrip(small, tmp_path, unit):
-    path = small.to_csv(tmp_path / f"m_{unit}.csv", theta_unit=unit)
-    _same(small, PmsmMaps.from_csv(path), rtol=1e-12)
+    path = write_pmsm_maps(small, tmp_path / f"m_{unit}.csv", theta_unit=unit)
+    _same(small, read_pmsm_maps(path), rtol=1e-12)
 
 
 def test_csv_shuffled_rows_and_closed_axis(small, tmp_path):
@@ -331,7 +335,7 @@ def test_csv_shuffled_rows_and_closed_axis(small, tmp_path):
         fh.write("T_Nm,i_q_A,theta_deg,i_d_A,psi_q_Wb,psi_d_Wb\n")
         for r in rows:
             fh.write(",".join(f"{v:.17g}" for v in r) + "\n")
-    m = PmsmMaps.from_csv(path, pole_pairs=10)
+    m = read_pmsm_maps(path, pole_pairs=10)
     _same(small, m, rtol=1e-12)
     # incomplete grid
     with open(path, "w") as fh:
@@ -339,7 +343,7 @@ def test_csv_shuffled_rows_and_closed_axis(small, tmp_path):
         for r in rows[:-1]:
             fh.write(",".join(f"{v:.17g}" for v in r) + "\n")
     with pytest.raises(InputError, match="not complete"):
-        PmsmMaps.from_csv(path, pole_pairs=10)
+        read_pmsm_maps(path, pole_pairs=10)
 
 
 # --------------------------------------------------------------- bad input
@@ -409,3 +413,14 @@ def test_plots(syn):
     plt.close(fig)
     plt.close(fig2)
     assert math.isfinite(heights[0])
+
+
+def test_map_files_name_the_problem(small, tmp_path):
+    with pytest.raises(InputError, match="unknown PMSM map format '.txt'; known formats are: .npz, .mat, .csv"):
+        write_pmsm_maps(small, tmp_path / "m.txt")
+    with pytest.raises(InputError, match="no such file"):
+        read_pmsm_maps(tmp_path / "missing.npz")
+    path = write_pmsm_maps(small, tmp_path / "m.npz")
+    with pytest.raises(InputError, match="apply to MAT files only") as e:
+        read_pmsm_maps(path, names={"i_d": "idVec"})
+    assert e.value.field == "names"

@@ -1,4 +1,4 @@
-"""Gain tuning by NLP: a known optimum, infeasibility reported, and (slow) the drivetrain's active damping."""
+"""Gain tuning by NLP (linearize.modal_tuning): a known optimum, and infeasibility reported."""
 
 import numpy as np
 import pytest
@@ -43,15 +43,3 @@ def test_infeasible_bounds_are_reported_with_the_violated_constraint():
     with pytest.raises(InputError) as e:
         tune_mode_damping([closed_loop], th0, {"kp": (1.0, 0.0), "ki": (50.0, 100.0)}, [start_target(th0)], zeta_min=0.5)
     assert e.value.field == "bounds.kp"
-
-
-@pytest.mark.slow
-def test_active_damping_study_meets_the_targets(tmp_path):
-    from problems.kinelectric.tuning import TuningSettings, study
-
-    s = study(tmp_path, settings=TuningSettings(), print_level=0, log=lambda *_: None)
-    assert s["gear_mode_damping_min_after"] >= 0.999 * s["zeta_min"]
-    assert s["reduction_dB"] >= 10.0
-    assert s["overshoot_pct"] <= 4.0
-    assert s["im_current_A_max_after"] <= s["im_current_limit_A"]
-    assert s["solve_time_s"] < 120.0

@@ -24,7 +24,7 @@ def _compare(t_end, window, fs):
 
 def test_means_agree_over_the_first_second():
     runs, pr = _compare(1.0, 0.5, 2000.0)
-    s = pr.summary(runs["dynamic"])
+    s = pr.run_summary(runs["dynamic"])
     np.testing.assert_allclose(s["planet_load_share"], 1 / 3, rtol=1e-3)  # equal planets, no errors
     assert s["table_clamped_fraction"] == 0.0
     assert s["carrier_torque_Nm_p2p_last_s"] > 1.0  # the elastic gear does oscillate

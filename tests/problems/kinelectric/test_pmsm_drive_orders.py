@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 
 from problems.kinelectric.drives import DriveSettings, pmsm_maps
-from workbench import System
-from workbench.components.inverter import AverageInverter
-from workbench.components.mechanics import MotionTarget, TorqueRamp
-from workbench.components.pmsm import PmsmEdq
-from workbench.control.pmsm_control import PmsmCurrentControlDesign, PmsmTorqueControl
-from workbench.maps.pmsm_maps import torque_spectrum
-from workbench.sampled import SampleHold, hold_connections, simulate_sampled
+from workbench import Sampled, System, simulate
+from workbench.components.drives import PmsmDrive
+from workbench.components.inverter import DcLink
+from workbench.components.mechanics import MotionTarget
+from workbench.control.pmsm_control import PmsmCurrentControlDesign
+from workbench.control.references import TorqueReference
+from workbench.maps.pmsm import torque_spectrum
 from workbench.signals import dominant_orders, order_spectrum
 
 
@@ -25,14 +25,10 @@ def run():
     maps = pmsm_maps(settings)
     design = PmsmCurrentControlDesign.from_maps(maps, settings.pmsm_R_s, settings.pmsm_current_bandwidth)
     w = -2400 * 2 * np.pi / 60  # the ring at -2400 rpm
-    blocks = [MotionTarget("ring", 16.79e-3, speed=w), TorqueRamp("ref", 10.0, 0.01), PmsmTorqueControl("ctrl", design),
-              PmsmEdq("pmsm", maps, settings.pmsm_R_s, method="linear"), AverageInverter("inv"),
-              SampleHold("hd", "V"), SampleHold("hq", "V")]
-    c = [("ref.torque", "ctrl.torque_ref"), ("ring.speed", "ctrl.speed"), ("pmsm.i_d", "ctrl.i_d"), ("pmsm.i_q", "ctrl.i_q"),
-         ("ring.angle", "pmsm.angle"), ("ring.speed", "pmsm.speed"), ("pmsm.torque", "ring.torque_in"),
-         ("inv.u_d", "pmsm.u_d"), ("inv.u_q", "pmsm.u_q"), ("pmsm.i_d", "inv.i_d"), ("pmsm.i_q", "inv.i_q")]
-    c += hold_connections("ctrl.u_d", "hd", "inv.u_d_ref") + hold_connections("ctrl.u_q", "hq", "inv.u_q_ref")
-    return simulate_sampled(System(blocks, c), 0.3, 80e3, digital=["ctrl"]), maps
+    blocks = [MotionTarget("ring", 16.79e-3, speed=w), TorqueReference("ref", 10.0, 0.01),
+              PmsmDrive("pmsm", maps, settings.pmsm_R_s, design, digital=True, method="linear"), DcLink("dc", 48.0)]
+    c = [("ref.torque", "pmsm.torque_ref"), ("ring.flange", "pmsm.shaft"), ("dc.dc", "pmsm.dc")]
+    return simulate(System(blocks, c), 0.3, 80e3, solver=Sampled(rate=settings.control_rate)), maps
 
 
 def test_orders_60_and_120_in_the_pmsm_torque(run):
@@ -41,7 +37,7 @@ def test_orders_60_and_120_in_the_pmsm_torque(run):
     orders, amps = dominant_orders(r.t[m], r["pmsm.torque"][m], r["ring.angle"][m], n=2, min_order=5.0)
     assert sorted(round(o) for o in orders) == [60, 120]
     spec = order_spectrum(r.t[m], r["pmsm.torque"][m], r["ring.angle"][m])
-    ref = torque_spectrum(maps, 0.0, float(np.mean(r["pmsm.i_q"][m])))
+    ref = torque_spectrum(maps, 0.0, float(np.mean(r["pmsm.machine.i_q"][m])))
     for order in (60, 120):
         want = ref[1][np.argmin(np.abs(ref[0] - order))]
         assert spec.at(order) == pytest.approx(want, rel=0.15)  # the current control's own ripple aside

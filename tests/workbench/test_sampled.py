@@ -1,0 +1,71 @@
+"""Sampled digital control: the compiled fast path against a closed-form recursion and the slow reference loop."""
+
+import numpy as np
+import pytest
+
+from workbench import CVODES, IDAS, RK4, InputError, Sampled, System, simulate
+from workbench.components.mechanics import Inertia, TorqueActuator
+from workbench.control.pi import SpeedPI
+from workbench.control.sample_hold import SampleHold, hold_connections
+
+J, KP, KI, W_REF, FS, FC = 0.05, 0.4, 8.0, 100.0, 8000.0, 1000.0
+
+
+def speed_loop():
+    blocks = [Inertia("body", J, angle_scale=10.0, speed_scale=100.0), SpeedPI("ctrl", KP, KI, torque_max=1e3, digital=True),
+              SampleHold("hold", "N m"), TorqueActuator("motor")]
+    conns = [("body.speed", "ctrl.speed"), ("motor.flange", "body.flange")] + hold_connections("ctrl.torque", "hold", "motor.torque_ref")
+    return System(blocks, conns, external=["ctrl.reference"])
+
+
+def recursion(n_periods, delay):
+    """Exact sampled loop: w_{k+1} = w_k + Ts T_applied / J, PI with forward-Euler integrator, one-sample delay."""
+    Ts = 1.0 / FC
+    w, I, pending, out = 0.0, 0.0, 0.0, [0.0]
+    for _ in range(n_periods):
+        e = W_REF - w
+        cmd = KP * e + I
+        I += Ts * KI * e
+        applied = pending if delay else cmd
+        w += Ts * applied / J
+        pending = cmd
+        out.append(w)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("delay", [1, 0])
+def test_fast_path_matches_the_exact_recursion(delay):
+    r = simulate(speed_loop(), 0.05, FS, solver=Sampled(rate=FC, delay=delay, inner=RK4(substeps=1), periods_per_call=16),
+                 inputs={"ctrl.reference": W_REF})
+    w = r["body.speed"][:: int(FS / FC)]
+    np.testing.assert_allclose(w, recursion(50, delay), rtol=1e-10, atol=1e-9)
+    # between samples the torque is held
+    held = r["hold.value"][1:].reshape(-1, int(FS / FC))
+    assert np.all(np.ptp(held, axis=1) == 0.0)
+
+
+@pytest.mark.parametrize("inner", [CVODES(rtol=1e-12, atol=1e-12), IDAS(rtol=1e-12, atol=1e-12)])
+def test_fast_path_agrees_with_the_slow_reference_loop(inner):
+    fast = simulate(speed_loop(), 0.1, FS, solver=Sampled(rate=FC, inner=RK4(substeps=2), periods_per_call=32),
+                    inputs={"ctrl.reference": W_REF})
+    slow = simulate(speed_loop(), 0.1, FS, solver=Sampled(rate=FC, inner=inner), inputs={"ctrl.reference": W_REF})
+    assert slow.meta["solver"]["inner"]["solver"] == inner.name  # the reference uses the integrator it was given
+    for ch in ("body.speed", "body.angle", "ctrl.integral", "hold.value"):
+        np.testing.assert_allclose(fast[ch], slow[ch], rtol=1e-8, atol=1e-8, err_msg=ch)
+
+
+def test_bad_rates_and_systems():
+    sys_ = speed_loop()
+    with pytest.raises(InputError, match="whole multiple of the control rate") as e:
+        simulate(sys_, 0.01, 80e3, solver=Sampled(rate=15e3))
+    assert e.value.field == "fs"
+    with pytest.raises(InputError) as e:
+        simulate(sys_, 0.0105, 8e3, solver=Sampled(rate=1e3))
+    assert e.value.field == "t_end"
+    with pytest.raises(InputError) as e:
+        Sampled(rate=1e3, delay=2)
+    assert e.value.field == "delay"
+    with pytest.raises(InputError, match="SampleHold"):
+        simulate(System([Inertia("b", 1.0)]), 0.01, 8e3, solver=Sampled(rate=1e3))
+    with pytest.raises(InputError, match="integrates a continuous system"):
+        simulate(sys_, 0.01, 8e3, solver="idas")

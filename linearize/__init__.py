@@ -3,7 +3,18 @@
 Each module exports its public names here; add new modules below.
 """
 
+from .drivetrain_modes import (
+    ELECTRICAL_POLE,
+    ELECTROMECHANICAL,
+    GEAR_MODE,
+    PLANET_MODE,
+    DrivetrainMode,
+    drivetrain_modes,
+)
+from .linear_model import LinearModel, control_name
+from .linearization import STIFFNESS_MODELS, linearize
 from .modes import Mode, modes_from_mass_stiffness, modes_from_state_space
+from .operating_point import OperatingPoint, TrimError, operating_point, snapshot, trim
 from .planetary import (
     PlanetaryTorsionalModel,
     base_helix_angle,
@@ -14,10 +25,6 @@ from .planetary import (
     referred_stiffness_for_frequency,
     transverse_pressure_angle,
 )
-from .operating_point import OperatingPoint, TrimError, operating_point, snapshot, trim
-from .linear_model import LinearModel, control_name
-from .drivetrain_modes import ELECTRICAL_POLE, GEAR_MODE, PLANET_MODE, DrivetrainMode, drivetrain_modes
-from .linearization import STIFFNESS_MODELS, linearize
 from .studies import FrequencyResponse, campbell_crossings, eigenfrequency_track, frequency_response
 
 __all__ = [
@@ -48,6 +55,7 @@ __all__ = [
     "GEAR_MODE",
     "PLANET_MODE",
     "ELECTRICAL_POLE",
+    "ELECTROMECHANICAL",
     # linearisation
     "linearize",
     "STIFFNESS_MODELS",

@@ -10,8 +10,8 @@ NLP (:func:`fit_frequencies`)
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Mapping, Sequence
 
 import casadi as ca
 import numpy as np
@@ -59,9 +59,16 @@ class CalibrationResult:
         return 100.0 * (self.f_fit_Hz / self.f_target_Hz - 1.0)
 
 
-def fit_frequencies(model, targets_Hz: Sequence[float], parameters: Mapping[str, tuple[float, float, float]], *,
-                    fixed: Mapping[str, float] | None = None, fit_points: Sequence[bool] | None = None,
-                    tol: float = 1e-12, print_level: int = 0) -> CalibrationResult:
+def fit_frequencies(
+    model,
+    targets_Hz: Sequence[float],
+    parameters: Mapping[str, tuple[float, float, float]],
+    *,
+    fixed: Mapping[str, float] | None = None,
+    fit_points: Sequence[bool] | None = None,
+    tol: float = 1e-12,
+    print_level: int = 0,
+) -> CalibrationResult:
     """Fit parameters so that model frequencies meet targets, with IPOPT.
 
     Parameters
@@ -113,14 +120,28 @@ def fit_frequencies(model, targets_Hz: Sequence[float], parameters: Mapping[str,
         raise InputError("model", f"the model gives {f.numel()} frequencies for {f_t.size} targets")
     r = f / f_t - 1.0
     obj = ca.sumsqr(r[np.nonzero(fit)[0].tolist()])
-    solver = ca.nlpsol("frequency_fit", "ipopt", {"x": x, "f": obj},
-                       {"ipopt.print_level": print_level, "print_time": False, "ipopt.tol": tol,
-                        "ipopt.sb": "yes"})
-    sol = solver(x0=[parameters[n][0] for n in names], lbx=[parameters[n][1] for n in names],
-                 ubx=[parameters[n][2] for n in names])
+    solver = ca.nlpsol(
+        "frequency_fit",
+        "ipopt",
+        {"x": x, "f": obj},
+        {"ipopt.print_level": print_level, "print_time": False, "ipopt.tol": tol, "ipopt.sb": "yes"},
+    )
+    sol = solver(
+        x0=[parameters[n][0] for n in names],
+        lbx=[parameters[n][1] for n in names],
+        ubx=[parameters[n][2] for n in names],
+    )
     stats = solver.stats()
     xs = np.asarray(sol["x"]).ravel()
     f_fit = np.asarray(ca.Function("f_fit", [x], [f])(xs)).ravel()
-    return CalibrationResult({n: float(v) for n, v in zip(names, xs)}, fixed, f_fit, f_t, tuple(bool(b) for b in fit),
-                             float(sol["f"]), bool(stats["success"]), int(stats.get("iter_count", -1)),
-                             str(stats["return_status"]))
+    return CalibrationResult(
+        {n: float(v) for n, v in zip(names, xs)},
+        fixed,
+        f_fit,
+        f_t,
+        tuple(bool(b) for b in fit),
+        float(sol["f"]),
+        bool(stats["success"]),
+        int(stats.get("iter_count", -1)),
+        str(stats["return_status"]),
+    )

@@ -43,8 +43,9 @@ def cmd_eigen(args) -> int:
     if args.problem not in studies:
         raise unknown_name("problem with an eigen study", args.problem, sorted(studies))
     study = studies[args.problem].load()()
-    parser = argparse.ArgumentParser(prog=f"workbench eigen {args.problem}",
-                                     description=f"eigenfrequency study of {args.problem}")
+    parser = argparse.ArgumentParser(
+        prog=f"workbench eigen {args.problem}", description=f"eigenfrequency study of {args.problem}"
+    )
     study.add_arguments(parser)
     options = parser.parse_args(args.options)
     for f in study.run(options):
@@ -54,8 +55,9 @@ def cmd_eigen(args) -> int:
 
 def register(subparsers) -> None:
     """Add ``eigen`` to the ``workbench`` command line."""
-    e = subparsers.add_parser("eigen", help="linearise a problem's run at given times and write an eigenfrequency report",
-                              add_help=True)
+    e = subparsers.add_parser(
+        "eigen", help="linearise a problem's run at given times and write an eigenfrequency report", add_help=True
+    )
     e.add_argument("problem", help="problem with an eigen study (e.g. kinelectric-startup)")
     e.add_argument("options", nargs=argparse.REMAINDER, help="the study's options (workbench eigen <problem> --help)")
     e.set_defaults(func=cmd_eigen)

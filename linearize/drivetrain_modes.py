@@ -7,8 +7,11 @@ eigenvectors v, w:
   k takes part in the mode; they do not change when the states are rescaled
   (``v_k → s_k v_k``, ``w_k → w_k / s_k``). The *mechanical share* is the part
   of ``Σ |p_k|`` on mechanical states (body angles and speeds, elastic
-  deflections, states declared mechanical); below ``mechanical_threshold`` a
-  pole is an ``'electrical/control pole'``.
+  deflections, states declared mechanical). Below the lower edge of
+  ``mechanical_band`` a pole is an ``'electrical/control pole'``, within the
+  band ``'electromechanical'`` (a pole that lives in both, such as a speed
+  loop moving the shaft line: a complex pair of a two-state loop splits its
+  participation exactly in half), above it a mechanical mode.
 * **physical energies** of the mode, in the units of the states: kinetic
   ``½ J |v_ω|²`` per body, elastic ``½ k |v_δ|²`` per elastic element (k its
   tangent stiffness), magnetic ``½ vᴴ H v`` per machine (H the Hessian of its
@@ -27,8 +30,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
 import scipy.linalg
@@ -38,11 +41,23 @@ from workbench.errors import unknown_name
 from .modes import OSCILLATORY, REAL_POLE, RIGID_BODY, UNSTABLE_REAL_POLE, Mode, normalise_shape
 from .planetary import PLANET_MODE
 
-__all__ = ["DrivetrainMode", "drivetrain_modes", "GEAR_MODE", "PLANET_MODE", "ELECTRICAL_POLE", "GEAR_MODE_ENERGY_BAND",
-           "participation_factors"]
+__all__ = [
+    "DrivetrainMode",
+    "drivetrain_modes",
+    "GEAR_MODE",
+    "PLANET_MODE",
+    "ELECTRICAL_POLE",
+    "ELECTROMECHANICAL",
+    "MECHANICAL_BAND",
+    "GEAR_MODE_ENERGY_BAND",
+    "participation_factors",
+]
 
 GEAR_MODE = "gear mode"
 ELECTRICAL_POLE = "electrical/control pole"
+ELECTROMECHANICAL = "electromechanical"
+MECHANICAL_BAND = (0.2, 0.8)
+"""Mechanical share of the participation: below, electrical/control pole; within, electromechanical."""
 GEAR_MODE_ENERGY_BAND = (0.5, 2.0)
 """Elastic/kinetic energy ratio of a lightly damped mesh vibration (about 1); see :func:`drivetrain_modes`."""
 _TWO_PI = 2.0 * math.pi
@@ -113,9 +128,15 @@ def _zero_space_participation(A: np.ndarray, tol: float) -> np.ndarray:
     return np.real(np.diag(Z @ Ps @ Z.conj().T))
 
 
-def drivetrain_modes(model, position_states: Sequence[str] | None = None, *, wheels: Sequence[str] = (),
-                     planets: Sequence[str] | None = None, rigid_rtol: float = 1e-6,
-                     mechanical_threshold: float = 0.5) -> list[DrivetrainMode]:
+def drivetrain_modes(
+    model,
+    position_states: Sequence[str] | None = None,
+    *,
+    wheels: Sequence[str] = (),
+    planets: Sequence[str] | None = None,
+    rigid_rtol: float = 1e-6,
+    mechanical_band: tuple[float, float] = MECHANICAL_BAND,
+) -> list[DrivetrainMode]:
     """Modes of ``model.A``, labelled for a drivetrain (module docstring).
 
     Parameters
@@ -130,22 +151,26 @@ def drivetrain_modes(model, position_states: Sequence[str] | None = None, *, whe
         Planet bodies (default: bodies tagged ``"planet"``).
     rigid_rtol : float
         ``|λ| <= rigid_rtol · max|λ|`` counts as zero.
-    mechanical_threshold : float
-        Below this :attr:`DrivetrainMode.mechanical_share` a pole is an
-        ``'electrical/control pole'``.
+    mechanical_band : (float, float)
+        :attr:`DrivetrainMode.mechanical_share` below the first number: an
+        ``'electrical/control pole'``; below the second: ``'electromechanical'``.
 
     Labels
     ------
     ``'rigid-body'``: free motions of the bodies. ``'electrical/control
     pole'``: poles that live mostly in non-mechanical states (currents,
-    controller integrators). ``'real pole'`` / ``'unstable real pole'``: other
+    controller integrators). ``'electromechanical'``: poles that live in
+    both (the mechanical share within ``mechanical_band``). ``'real pole'`` / ``'unstable real pole'``: other
     real poles. ``'planet mode'``: oscillatory, more kinetic energy in the
-    planets than in the wheels. ``'gear mode'``: of the oscillatory modes with
-    more than half their kinetic energy in the wheels and an elastic/kinetic
-    energy ratio within :data:`GEAR_MODE_ENERGY_BAND`, the one whose ratio is
-    closest to 1 — a pure vibration of the elastic elements stores as much
-    elastic as kinetic energy, while modes the machines drive and controllers
-    couple in store energy elsewhere too. ``'oscillatory'``: the rest.
+    planets than in the wheels. ``'gear mode'``: the candidates are the
+    oscillatory modes with more than half their kinetic energy in the wheels
+    and an elastic/kinetic energy ratio within :data:`GEAR_MODE_ENERGY_BAND`
+    (a vibration of the elastic elements stores about as much elastic as
+    kinetic energy; modes the machines and controllers carry store little
+    elastic energy); of these, the one with the largest share of its elastic
+    energy in gear meshes (elastic kind ``"mesh"``), then the largest share of
+    its kinetic energy in the wheels, then the lowest frequency. Damping does
+    not enter the choice. ``'oscillatory'``: the rest.
 
     Returns
     -------
@@ -165,8 +190,15 @@ def drivetrain_modes(model, position_states: Sequence[str] | None = None, *, whe
     iang = [k for k, s in enumerate(position_states) if s.endswith(".angle")]
     ispeed = [idx[f"{b}.speed"] for b in bodies]
     idefl = [idx[model.elastic_states[e]] for e in elastic]
-    mech = sorted(set([idx[f"{b}.angle"] for b in bodies] + ispeed + idefl + ipos
-                      + [i for i, k in enumerate(model.state_kinds) if k == "mechanical"]))
+    mech = sorted(
+        set(
+            [idx[f"{b}.angle"] for b in bodies]
+            + ispeed
+            + idefl
+            + ipos
+            + [i for i, k in enumerate(model.state_kinds) if k == "mechanical"]
+        )
+    )
     nonmech = [i for i in range(len(names)) if i not in set(mech)]
     Jv = np.array(list(bodies.values()))
     kv = np.array([max(k, 0.0) for k in elastic.values()])
@@ -200,10 +232,20 @@ def drivetrain_modes(model, position_states: Sequence[str] | None = None, *, whe
             f_n, f_d = abs(value) / _TWO_PI, abs(value.imag) / _TWO_PI
             zeta = (-value.real / abs(value) if abs(value) > 0 else 0.0) + 0.0
         shape = {s: (float(np.real(a)) if real_shape else complex(a)) for s, a in zip(position_states, pos)}
-        return DrivetrainMode(frequency_Hz=float(f_n), damped_frequency_Hz=float(f_d), damping_ratio=float(zeta),
-                              eigenvalue=value, shape=shape, kinetic_energy_share=_share(ke_abs), label=label,
-                              elastic_energy_share=_share(pe_abs), mechanical_share=mshare, energy_ratio=ratio,
-                              magnetic_energy_share=_share(me_abs), energy_fractions=_share(E))
+        return DrivetrainMode(
+            frequency_Hz=float(f_n),
+            damped_frequency_Hz=float(f_d),
+            damping_ratio=float(zeta),
+            eigenvalue=value,
+            shape=shape,
+            kinetic_energy_share=_share(ke_abs),
+            label=label,
+            elastic_energy_share=_share(pe_abs),
+            mechanical_share=mshare,
+            energy_ratio=ratio,
+            magnetic_energy_share=_share(me_abs),
+            energy_fractions=_share(E),
+        )
 
     out: list[DrivetrainMode] = []
     # zero eigenvalues: counted by the spectral projector, rigid shapes from the body-speed part of the eigenspace
@@ -228,7 +270,8 @@ def drivetrain_modes(model, position_states: Sequence[str] | None = None, *, whe
             out.append(DrivetrainMode(0.0, 0.0, 0.0, 0j, {}, {}, ELECTRICAL_POLE, {}, 0.0))
 
     order = [j for j in np.argsort(mag, kind="stable") if not zero[j]]
-    candidates = []  # (index in out, |log energy ratio|) of wheel-dominated vibrations of the elastic elements
+    meshes = {e for e in elastic if model.elastic_kinds.get(e) == "mesh"}
+    candidates = []  # (index in out, ranking key) of wheel-dominated vibrations of the elastic elements
     for j in order:
         is_real = abs(lam[j].imag) <= 1e-9 * mag[j]
         if not is_real and lam[j].imag < 0:
@@ -236,8 +279,10 @@ def drivetrain_modes(model, position_states: Sequence[str] | None = None, *, whe
         v = np.real(V[:, j]) if is_real else V[:, j]
         value = complex(lam[j].real, 0.0) if is_real else complex(lam[j])
         m = describe(v, Pf[:, j], value, OSCILLATORY)
-        if m.mechanical_share < mechanical_threshold:
+        if m.mechanical_share < mechanical_band[0]:
             label = ELECTRICAL_POLE
+        elif m.mechanical_share < mechanical_band[1]:
+            label = ELECTROMECHANICAL
         elif is_real:
             label = UNSTABLE_REAL_POLE if value.real > 0 else REAL_POLE
         else:
@@ -247,13 +292,15 @@ def drivetrain_modes(model, position_states: Sequence[str] | None = None, *, whe
                 label = PLANET_MODE
             else:
                 label = OSCILLATORY
-                if wheels and e_wheels > 0.5:
-                    if math.isnan(m.energy_ratio):  # no elastic elements in the model: the lowest such mode
-                        candidates.append((len(out), 0.0))
-                    elif GEAR_MODE_ENERGY_BAND[0] < m.energy_ratio < GEAR_MODE_ENERGY_BAND[1]:
-                        candidates.append((len(out), abs(math.log(m.energy_ratio))))
+                no_elastic = math.isnan(m.energy_ratio)  # no elastic elements in the model
+                in_band = GEAR_MODE_ENERGY_BAND[0] < m.energy_ratio < GEAR_MODE_ENERGY_BAND[1]
+                if wheels and e_wheels > 0.5 and (no_elastic or in_band):
+                    e_mesh = sum(m.elastic_energy_share.get(e, 0.0) for e in meshes)
+                    # rounded so that numerical noise does not decide between equal candidates
+                    key = (-round(e_mesh, 6), -round(e_wheels, 6), m.frequency_Hz)
+                    candidates.append((len(out), key))
         out.append(dataclasses.replace(m, label=label))
-    if candidates:  # the purest vibration of the elastic elements: elastic and kinetic energy closest to equal
+    if candidates:
         k = min(candidates, key=lambda c: c[1])[0]
         out[k] = dataclasses.replace(out[k], label=GEAR_MODE)
     rank_order = {RIGID_BODY: 0}

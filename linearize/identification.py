@@ -3,7 +3,7 @@
 Intended input
     A **real measured record**, e.g. the carrier reaction torque of a test
     bench during a free decay (or any run whose inputs are known), as CSV or
-    HDF5. The demonstration in ``tests/test_identification.py`` uses a record
+    HDF5. The demonstration in ``tests/linearize/test_identification.py`` uses a record
     made *by the workbench itself* with a known mesh damping factor D and
     Gaussian noise added, so that the fit can be checked against the truth;
     it is not a validation against measurement.
@@ -52,9 +52,10 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -84,13 +85,18 @@ def check_time_axis(t, field: str = "t", rel_tol: float = 1e-6) -> float:
     dt = np.diff(t)
     if np.any(dt <= 0):
         k = int(np.flatnonzero(dt <= 0)[0])
-        raise InputError(field, f"time axis is not strictly increasing: t[{k + 1}] = {t[k + 1]!r} s <= t[{k}] = {t[k]!r} s")
+        raise InputError(
+            field, f"time axis is not strictly increasing: t[{k + 1}] = {t[k + 1]!r} s <= t[{k}] = {t[k]!r} s"
+        )
     step = (t[-1] - t[0]) / (t.size - 1)
     dev = np.max(np.abs(dt - step))
     if dev > rel_tol * step:
         k = int(np.argmax(np.abs(dt - step)))
-        raise InputError(field, f"time axis is not uniform: step {dt[k]!r} s at sample {k} against the mean step {step!r} s "
-                                f"(tolerance {rel_tol:g} of the step); resample the record onto a uniform grid")
+        raise InputError(
+            field,
+            f"time axis is not uniform: step {dt[k]!r} s at sample {k} against the mean step {step!r} s "
+            f"(tolerance {rel_tol:g} of the step); resample the record onto a uniform grid",
+        )
     return float(step)
 
 
@@ -101,7 +107,9 @@ def _split_header(col: str) -> str:
     return col
 
 
-def load_record(path, channel: str, *, time_column: str = "t", group: str | None = None) -> tuple[np.ndarray, np.ndarray]:
+def load_record(
+    path, channel: str, *, time_column: str = "t", group: str | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Read one measured channel over time from CSV or HDF5.
 
     Parameters
@@ -158,13 +166,17 @@ def load_record(path, channel: str, *, time_column: str = "t", group: str | None
         if channel not in cols:
             raise unknown_name("channel", channel, [c for c in cols if c != time_column])
         try:
-            data = np.loadtxt(p, delimiter=",", skiprows=1, ndmin=2, usecols=(cols.index(time_column), cols.index(channel)))
+            data = np.loadtxt(
+                p, delimiter=",", skiprows=1, ndmin=2, usecols=(cols.index(time_column), cols.index(channel))
+            )
         except ValueError as e:
             raise InputError("path", f"cannot read '{p}' as numbers: {e}") from None
         t, x = data[:, 0], data[:, 1]
     if np.any(np.isnan(x)):
         k = int(np.flatnonzero(np.isnan(x))[0])
-        raise InputError(channel, f"record holds NaN values ({int(np.isnan(x).sum())} samples, first at t = {t[k]!r} s)")
+        raise InputError(
+            channel, f"record holds NaN values ({int(np.isnan(x).sum())} samples, first at t = {t[k]!r} s)"
+        )
     check_time_axis(t, "t")
     return t, x
 
@@ -181,10 +193,12 @@ class FitError(WorkbenchError, RuntimeError):
         The last iterate (values, residual, iterations).
     """
 
-    def __init__(self, status: str, result: "ParameterFit"):
+    def __init__(self, status: str, result: ParameterFit):
         self.status, self.result = status, result
-        super().__init__(f"fit: IPOPT failed with status '{status}' after {result.iterations} iterations "
-                         f"(last iterate {result.values}, residual RMS {result.residual_rms:.4g})")
+        super().__init__(
+            f"fit: IPOPT failed with status '{status}' after {result.iterations} iterations "
+            f"(last iterate {result.values}, residual RMS {result.residual_rms:.4g})"
+        )
 
 
 @dataclass
@@ -262,8 +276,10 @@ def _fit_spec(system: System, params, tie) -> tuple[list[str], list[list[str]], 
         for n in names:  # the bounds must lie in every tied parameter's declared range
             decl = system.parameter(n)
             if l < decl.low or h > decl.high:
-                raise InputError(label, f"bounds [{l!r}, {h!r}] leave the allowed range [{decl.low!r}, {decl.high!r}] "
-                                        f"{decl.unit} of {n}")
+                raise InputError(
+                    label,
+                    f"bounds [{l!r}, {h!r}] leave the allowed range [{decl.low!r}, {decl.high!r}] {decl.unit} of {n}",
+                )
         labels.append(str(label))
         groups.append(names)
         x0.append(v0)
@@ -347,6 +363,7 @@ def fit_parameters(
     if not np.all(np.isfinite(y_meas)):
         raise InputError("record_x", f"record holds {int((~np.isfinite(y_meas)).sum())} NaN or infinite values")
     iy = system.index("y", channel)
+    opts: AdaptiveOptions
     if isinstance(solver, str):
         if solver not in ("cvodes", "idas"):
             raise InputError("solver", f"expected 'cvodes' or 'idas', got {solver!r}")
@@ -356,10 +373,10 @@ def fit_parameters(
     else:
         raise InputError("solver", f"expected 'cvodes', 'idas' or their option set, got {solver!r}")
     labels, groups, v0, lo, hi = _fit_spec(system, params, tie)
-    for n in fixed or {}:
+    for name in fixed or {}:
         for lab, g in zip(labels, groups):
-            if n in g:
-                raise InputError(n, f"parameter is both fixed and fitted (by '{lab}')")
+            if name in g:
+                raise InputError(name, f"parameter is both fixed and fitted (by '{lab}')")
     p_num = system.parameters(fixed)
     xs0 = system.start_state(x0, p_num) / system.x_scale
     U = input_matrix(system, inputs, t)
@@ -369,8 +386,8 @@ def fit_parameters(
     pos = {n: k for k, n in enumerate(system.p_names)}
     entries = [ca.MX(float(v)) for v in p_num]
     for j, names in enumerate(groups):
-        for n in names:
-            entries[pos[n]] = theta[j]
+        for name in names:
+            entries[pos[name]] = theta[j]
     p_expr = ca.vertcat(*entries) if entries else ca.MX(0, 1)
 
     # integrator over the record grid, started at record_t[0]
@@ -378,7 +395,9 @@ def fit_parameters(
     scale = float(np.sqrt(np.mean(y_meas**2)))
     if not scale > 0:
         raise InputError("record_x", "record is all zeros; nothing to fit")
-    U_out = np.column_stack([U[:, 1], U[:, 1:]]) if U.size else np.zeros((0, n))  # sample 0 takes the first interval's input
+    U_out = (
+        np.column_stack([U[:, 1], U[:, 1:]]) if U.size else np.zeros((0, n))
+    )  # sample 0 takes the first interval's input
     if opts.name == "cvodes":
         Y, Jy = _ode_shooting(system, t, xs0, U, U_out, theta, p_expr, iy, opts)
     else:
@@ -390,13 +409,33 @@ def fit_parameters(
     # Gauss-Newton: gradient J^T r, Hessian J^T J, J the residual's exact sensitivity
     p_nlp, lam_f, lam_g = ca.MX.sym("p", 0, 1), ca.MX.sym("lam_f"), ca.MX.sym("lam_g", 0, 1)
     grad_f = ca.Function("nlp_grad_f", [theta, p_nlp], [obj, ca.mtimes(Jr.T, r) / n], ["x", "p"], ["f", "grad_f_x"])
-    hess = ca.Function("nlp_hess_l", [theta, p_nlp, lam_f, lam_g], [ca.triu(lam_f * ca.mtimes(Jr.T, Jr) / n)],
-                       ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
+    hess = ca.Function(
+        "nlp_hess_l",
+        [theta, p_nlp, lam_f, lam_g],
+        [ca.triu(lam_f * ca.mtimes(Jr.T, Jr) / n)],
+        ["x", "p", "lam_f", "lam_g"],
+        ["hess_gamma_x_x"],
+    )
 
-    ip = {"print_level": 0, "tol": 1e-5, "acceptable_tol": 1e-4, "acceptable_iter": 3, "max_iter": 100, "sb": "yes", "mu_strategy": "adaptive"}
+    ip = {
+        "print_level": 0,
+        "tol": 1e-5,
+        "acceptable_tol": 1e-4,
+        "acceptable_iter": 3,
+        "max_iter": 100,
+        "sb": "yes",
+        "mu_strategy": "adaptive",
+    }
     ip.update(ipopt_options or {})
-    nlp = ca.nlpsol("parameter_fit", "ipopt", {"x": theta, "f": obj},
-                    {"ipopt": ip, "print_time": False, "error_on_fail": False, "grad_f": grad_f, "hess_lag": hess})
+    problem: dict[str, Any] = {"x": theta, "f": obj}
+    options: dict[str, Any] = {
+        "ipopt": ip,
+        "print_time": False,
+        "error_on_fail": False,
+        "grad_f": grad_f,
+        "hess_lag": hess,
+    }
+    nlp = ca.nlpsol("parameter_fit", "ipopt", problem, options)
     resid = ca.Function("residual", [theta], [Y])
     t0 = time.perf_counter()
     out = nlp(x0=v0, lbx=lo, ubx=hi)
@@ -450,8 +489,13 @@ def _ode_shooting(system: System, t, xs0, U, U_out, theta, p_expr, iy, opts):
     y = sub(y)
     S = ca.MX.sym("S", nx, nth)
     dS = ca.mtimes(ca.jacobian(ode, system.x), S) + ca.jacobian(ode, theta)
-    aug = {"t": system.t, "x": ca.vertcat(system.x, ca.vec(S)), "p": ca.vertcat(theta, tau), "u": system.u,
-           "ode": ca.vertcat(ode, ca.vec(dS))}
+    aug = {
+        "t": system.t,
+        "x": ca.vertcat(system.x, ca.vec(S)),
+        "p": ca.vertcat(theta, tau),
+        "u": system.u,
+        "ode": ca.vertcat(ode, ca.vec(dS)),
+    }
     grid = t[1:] - t[0]
     Fs = _expand(lambda e: integrator("identification_sens", opts, aug, grid, expand=e))
     dy = ca.mtimes(ca.jacobian(y, system.x), S) + ca.jacobian(y, theta)
@@ -483,8 +527,11 @@ def _dae_shooting(system: System, t, xs0, U, U_out, p_num, p_expr, iy, opts):
     X = ca.horzcat(ca.DM(xs0), sol["xf"])
     Z = ca.DM(0, n)
     if system.z.numel():  # z at the first sample: consistent with x0 for the symbolic parameters
-        g0 = ca.Function("g0", [system.z, system.p], [ca.substitute(
-            system.alg, ca.vertcat(system.t, system.x, system.u), ca.vertcat(t[0], xs0, U_out[:, 0]))])
+        g0 = ca.Function(
+            "g0",
+            [system.z, system.p],
+            [ca.substitute(system.alg, ca.vertcat(system.t, system.x, system.u), ca.vertcat(t[0], xs0, U_out[:, 0]))],
+        )
         zsolve = ca.rootfinder("z0_fit", "newton", g0, {"abstol": 1e-12})
         Z = ca.horzcat(zsolve(ca.DM(system.z_start / system.z_scale), p_expr), sol["zf"])
     yf = ca.Function("y_channel", [system.t, system.x, system.z, system.p, system.u], [system.y[iy]])

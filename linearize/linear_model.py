@@ -10,8 +10,8 @@ stored-energy matrices of machines). It hands over a python-control
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
 import scipy.linalg
@@ -140,4 +140,6 @@ class LinearModel:
         for m in self.modes(wheels=wheels, **kwargs):
             if m.label == GEAR_MODE:
                 return m
-        raise InputError("modes", f"no gear mode: no oscillatory mode has most of its kinetic energy in the wheels {list(wheels)}")
+        raise InputError(
+            "modes", f"no gear mode: no oscillatory mode has most of its kinetic energy in the wheels {list(wheels)}"
+        )

@@ -46,15 +46,16 @@ Stiffness of elastic elements with an angle-dependent stiffness (gear meshes; th
     destabilising) angle stiffnesses that are an artefact of freezing time;
     use it to see their size, not for modal analysis.
 
-Systems without angle-dependent elements give the same model for all three
-choices (``'mesh-average'`` then raises, to say it averages nothing).
+Systems without angle-dependent elements give the same model for
+``'frozen'`` and ``'full'``; ``'mesh-average'`` then raises, to say it
+averages nothing.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import casadi as ca
 import numpy as np
@@ -66,8 +67,18 @@ from workbench.system import System
 from .linear_model import LinearModel
 from .operating_point import OperatingPoint
 
-__all__ = ["STIFFNESS_MODELS", "LinearizationVariant", "TorqueInjection", "SignalInjection", "injection_points",
-           "linearization_variant", "jacobian_function", "physical_jacobians", "frozen_values", "linearize"]
+__all__ = [
+    "STIFFNESS_MODELS",
+    "LinearizationVariant",
+    "TorqueInjection",
+    "SignalInjection",
+    "injection_points",
+    "linearization_variant",
+    "jacobian_function",
+    "physical_jacobians",
+    "frozen_values",
+    "linearize",
+]
 
 STIFFNESS_MODELS = ("frozen", "mesh-average", "full")
 _TWO_PI = 2.0 * math.pi
@@ -130,6 +141,7 @@ class LinearizationVariant:
 
 def linearization_variant(system: System, freeze: bool, injections: tuple[str, ...] = ()) -> LinearizationVariant:
     """``system`` with the stiffness angles frozen (``freeze``) and injection sources added; cached with the system."""
+
     def build():
         frozen = tuple(q for el in system.elastic_elements for q in el.angle_inputs) if freeze else ()
         if not frozen and not injections:
@@ -155,13 +167,17 @@ def linearization_variant(system: System, freeze: bool, injections: tuple[str, .
 
 def jacobian_function(system: System) -> ca.Function:
     """(t, x_s, z_s, p, u) -> f, g, y and their Jacobians w.r.t. x_s, z_s, p, u (scaled x, z); cached with the system."""
+
     def build():
         outs = []
         for e in (system.ode, system.alg, system.y):
             for v in (system.x, system.z, system.p, system.u):
                 outs.append(ca.jacobian(e, v) if v.numel() and e.numel() else ca.MX(e.numel(), v.numel()))
-        return ca.Function("linearize_jacobians", [system.t, system.x, system.z, system.p, system.u],
-                           [system.ode, system.alg, system.y] + outs)
+        return ca.Function(
+            "linearize_jacobians",
+            [system.t, system.x, system.z, system.p, system.u],
+            [system.ode, system.alg, system.y] + outs,
+        )
 
     return system.cached("jacobian_function", build)
 
@@ -188,9 +204,14 @@ def frozen_values(system: System, op: OperatingPoint, names: Sequence[str]) -> n
     """Values of flange quantities of ``system`` at ``op`` (what the frozen inputs hold)."""
     if not names:
         return np.zeros(0)
-    f = system.cached(("flange_values", tuple(names)), lambda: ca.Function(
-        "flange_values", [system.t, system.x, system.z, system.p, system.u],
-        [ca.vertcat(*[system.flange_expression(q) for q in names])]))
+    f = system.cached(
+        ("flange_values", tuple(names)),
+        lambda: ca.Function(
+            "flange_values",
+            [system.t, system.x, system.z, system.p, system.u],
+            [ca.vertcat(*[system.flange_expression(q) for q in names])],
+        ),
+    )
     xs, zs = op.scaled(system)
     return np.asarray(f(op.t, xs, zs, op.p, op.u)).ravel()
 
@@ -230,9 +251,16 @@ def _energy_matrices(system: System, op: OperatingPoint) -> dict:
     return out
 
 
-def linearize(system: System, op: OperatingPoint, *, inputs: Sequence[str] | None = None,
-              outputs: Sequence[str] | None = None, stiffness: str = "frozen", n_average: int = 16,
-              z_rcond: float = 1e-12) -> LinearModel:
+def linearize(
+    system: System,
+    op: OperatingPoint,
+    *,
+    inputs: Sequence[str] | None = None,
+    outputs: Sequence[str] | None = None,
+    stiffness: str = "frozen",
+    n_average: int = 16,
+    z_rcond: float = 1e-12,
+) -> LinearModel:
     """Linearise ``system`` at ``op`` (module docstring for the choices).
 
     Parameters
@@ -263,14 +291,19 @@ def linearize(system: System, op: OperatingPoint, *, inputs: Sequence[str] | Non
         ``g_z`` (naming the algebraic variables and residuals involved).
     """
     if stiffness not in STIFFNESS_MODELS:
-        raise InputError("stiffness", f"unknown stiffness model '{stiffness}'; valid ones are: {', '.join(STIFFNESS_MODELS)}")
+        raise InputError(
+            "stiffness", f"unknown stiffness model '{stiffness}'; valid ones are: {', '.join(STIFFNESS_MODELS)}"
+        )
     if not (isinstance(n_average, (int, np.integer)) and n_average >= 2):
         raise InputError("n_average", f"expected a whole number >= 2 of mesh phases, got {n_average!r}")
     op.check(system)
     phased = [el for el in system.elastic_elements if el.phase_parameter is not None]
     if stiffness == "mesh-average" and not phased:
-        raise InputError("stiffness", "'mesh-average' averages over the phase of angle-dependent elastic elements "
-                                      "(gear meshes), but the system has none")
+        raise InputError(
+            "stiffness",
+            "'mesh-average' averages over the phase of angle-dependent elastic elements "
+            "(gear meshes), but the system has none",
+        )
 
     inputs = list(system.u_names) if inputs is None else list(inputs)
     points = injection_points(system)
@@ -281,8 +314,11 @@ def linearize(system: System, op: OperatingPoint, *, inputs: Sequence[str] | Non
         if n in points:
             injections.append(n)
         else:
-            raise unknown_name("input (external input, parameter, body torque or summing input)", n,
-                               list(system.u_names) + list(system.p_names) + list(points))
+            raise unknown_name(
+                "input (external input, parameter, body torque or summing input)",
+                n,
+                list(system.u_names) + list(system.p_names) + list(points),
+            )
     if len(set(inputs)) != len(inputs):
         raise InputError("inputs", "names must be unique")
     outputs = list(system.y_names) if outputs is None else list(outputs)
@@ -308,8 +344,8 @@ def linearize(system: System, op: OperatingPoint, *, inputs: Sequence[str] | Non
     force_rows = [vs.y_names.index(el.force) for el in elastic]
     defl_cols = [vs.x_names.index(el.state) for el in elastic]
 
-    def evaluate(x, pv):
-        J = physical_jacobians(vs, op.t, x, op.z, pv, u)
+    def evaluate(x, pv, z=op.z):
+        J = physical_jacobians(vs, op.t, x, z, pv, u)
         fw = np.column_stack([J["f" + k][:, i] for k, i in in_cols]) if in_cols else np.zeros((len(x), 0))
         gw = np.column_stack([J["g" + k][:, i] for k, i in in_cols]) if in_cols else np.zeros((len(op.z), 0))
         hw = np.column_stack([J["h" + k][:, i] for k, i in in_cols]) if in_cols else np.zeros((len(vs.y_names), 0))
@@ -333,26 +369,45 @@ def linearize(system: System, op: OperatingPoint, *, inputs: Sequence[str] | Non
         rows = [force_rows[elastic.index(el)] for el in phased]
         cols = [defl_cols[elastic.index(el)] for el in phased]
         F0 = evaluate(op.x, p)[5][rows]
-        acc = None
+        acc: list | None = None
         for k in range(int(n_average)):
             pk = p.copy()
             pk[i_phase] += _TWO_PI * k / n_average
             xk = _hold_force(vs, op, pk, u, F0, rows, cols) if k else op.x
-            r = evaluate(xk, pk)
+            # the algebraic variables follow the shifted point (constraint forces of rigid parts)
+            zk = (
+                vs.consistent_z(op.t, xk / vs.x_scale, pk, u, op.z / vs.z_scale) * vs.z_scale
+                if k and op.z.size
+                else op.z
+            )
+            r = evaluate(xk, pk, zk)
             acc = list(r[:5]) if acc is None else [a + b for a, b in zip(acc, r[:5])]
+        assert acc is not None  # n_average >= 1 (checked above)
         A, B, C, D, k_el = (a / n_average for a in acc)
         y = evaluate(op.x, p)[5]
 
     units = {s.name: s.unit for s in vs.y_signals + vs.p_signals + vs.u_signals}
     in_units = tuple(points[n][1] if n in var.injections else units.get(n, "") for n in inputs)
-    J_fun = system.cached("body_inertias", lambda: ca.Function("body_inertias", [system.p], [ca.vertcat(*[b.inertia for b in system.bodies])]))
+    J_fun = system.cached(
+        "body_inertias",
+        lambda: ca.Function("body_inertias", [system.p], [ca.vertcat(*[b.inertia for b in system.bodies])]),
+    )
     J_vals = np.asarray(J_fun(op.p)).ravel() if system.bodies else np.zeros(0)
     return LinearModel(
-        A=np.asarray(A, float), B=np.asarray(B, float), C=np.asarray(C, float), D=np.asarray(D, float),
-        state_names=tuple(system.x_names), input_names=tuple(inputs), output_names=tuple(outputs),
-        state_units=tuple(s.unit for s in system.x_signals), input_units=in_units,
-        output_units=tuple(units[n] for n in outputs), state_scale=np.array(system.x_scale, float),
-        state_kinds=tuple(system.x_kinds), op=op, stiffness=stiffness,
+        A=np.asarray(A, float),
+        B=np.asarray(B, float),
+        C=np.asarray(C, float),
+        D=np.asarray(D, float),
+        state_names=tuple(system.x_names),
+        input_names=tuple(inputs),
+        output_names=tuple(outputs),
+        state_units=tuple(s.unit for s in system.x_signals),
+        input_units=in_units,
+        output_units=tuple(units[n] for n in outputs),
+        state_scale=np.array(system.x_scale, float),
+        state_kinds=tuple(system.x_kinds),
+        op=op,
+        stiffness=stiffness,
         bodies={b.name: float(J) for b, J in zip(system.bodies, J_vals)},
         body_tags={b.name: b.tags for b in system.bodies},
         elastic={el.block: float(k) for el, k in zip(elastic, k_el)},
@@ -387,9 +442,17 @@ def _hold_force(vs: System, op: OperatingPoint, p, u, F0, force_rows, defl_cols,
         J = physical_jacobians(vs, op.t, x, op.z, p, u)
         F = J["y"][force_rows]
         err = F - F0
-        if np.all(np.abs(err) <= 1e-9 * np.maximum(1.0, np.abs(F0))):
-            break
+        ok = np.abs(err) <= 1e-9 * np.maximum(1.0, np.abs(F0))
+        if np.all(ok):
+            return x
         k = np.array([J["hx"][r, c] for r, c in zip(force_rows, defl_cols)])
-        step = np.where(k > 0, err / np.where(k > 0, k, 1.0), 0.0)
-        x[defl_cols] -= step
-    return x
+        if np.any((k <= 0) & ~ok):  # out of contact (backlash): no deflection gives the force back
+            break
+        x[defl_cols] -= err / k
+    bad = [vs.y_names[r] for r, good in zip(force_rows, ok) if not good]
+    raise InputError(
+        "stiffness",
+        f"mesh-average: the elements' forces cannot be held at a shifted mesh phase ({', '.join(bad)}; "
+        f"largest miss {float(np.max(np.abs(err))):.3g} N); an element out of contact has no tangent stiffness to "
+        "average; use stiffness='frozen' at this point",
+    )

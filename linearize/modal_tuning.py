@@ -30,8 +30,8 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
 
 import casadi as ca
 import numpy as np
@@ -169,8 +169,14 @@ def tune_mode_damping(
     outer = 0
     for outer in range(1, max_outer + 1):
         lam_now = [p[0] for p in pairs]
-        history.append({"theta": dict(theta), "zeta": [zeta_of(l) for l in lam_now],
-                        "f_Hz": [abs(l) / (2 * math.pi) for l in lam_now], "radius": dict(radius)})
+        history.append(
+            {
+                "theta": dict(theta),
+                "zeta": [zeta_of(l) for l in lam_now],
+                "f_Hz": [abs(l) / (2 * math.pi) for l in lam_now],
+                "radius": dict(radius),
+            }
+        )
         opti = ca.Opti()
         th = {n: opti.variable() for n in names}
         slack = opti.variable(len(models))
@@ -205,11 +211,13 @@ def tune_mode_damping(
         step = max(abs(new[n] - theta[n]) / max(bounds[n][1] - bounds[n][0], 1e-12) for n in names)
         new_pairs, new_merit, new_viol = exact(new, lam_now)
         if print_level:
-            print(f"outer {outer}: {theta} -> {new}; exact zeta {[round(zeta_of(p[0]), 4) for p in new_pairs]}; "
-                  f"merit {merit:.4g} -> {new_merit:.4g}")
+            print(
+                f"outer {outer}: {theta} -> {new}; exact zeta {[round(zeta_of(p[0]), 4) for p in new_pairs]}; "
+                f"merit {merit:.4g} -> {new_merit:.4g}"
+            )
         if new_merit <= merit:  # accept (trust-region test on the exact eigenvalues) and widen
             converged = step < tol or (new_viol == 0.0 and merit - new_merit <= 1e-3 * max(abs(merit), 1e-12))
-            theta, pairs, merit, viol = new, new_pairs, new_merit, new_viol
+            theta, pairs, merit = new, new_pairs, new_merit
             radius = {n: min(2.0 * radius[n], 4.0 * radius0[n]) for n in names}
             if converged:
                 break
@@ -225,6 +233,9 @@ def tune_mode_damping(
     if violated:
         raise TuningFailed("the tuned gains do not meet the damping constraint", status, violated, theta)
     active = [f"zeta[{i}]" for i, z in enumerate(zetas) if z < zeta_min * 1.01]
-    active += [f"{n} at {'lower' if abs(theta[n] - bounds[n][0]) < 1e-6 else 'upper'} bound" for n in names
-               if min(abs(theta[n] - bounds[n][0]), abs(theta[n] - bounds[n][1])) < 1e-6 * max(1.0, abs(bounds[n][1]))]
+    active += [
+        f"{n} at {'lower' if abs(theta[n] - bounds[n][0]) < 1e-6 else 'upper'} bound"
+        for n in names
+        if min(abs(theta[n] - bounds[n][0]), abs(theta[n] - bounds[n][1])) < 1e-6 * max(1.0, abs(bounds[n][1]))
+    ]
     return ModalTuningResult(theta, zetas, freqs, status, outer, iters, time.perf_counter() - t0, active, history)

@@ -35,8 +35,8 @@ modal velocity; they sum to 1 (for a diagonal ``M`` each lies in [0, 1]).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Mapping, Sequence
 
 import numpy as np
 import scipy.linalg
@@ -182,6 +182,7 @@ def _mode(lam, shape_vec, names, share, label, real_shape: bool) -> Mode:
         f_n = mag / _TWO_PI
         f_d = abs(lam.imag) / _TWO_PI
         zeta = (-lam.real / mag if mag > 0 else 0.0) + 0.0  # no '-0.0'
+    shape: dict[str, float] | dict[str, complex]
     if real_shape:
         shape = {n: float(np.real(a)) for n, a in zip(names, shape_vec)}
     else:
@@ -276,6 +277,7 @@ def modes_from_mass_stiffness(
     modes = []
     for j in range(n):
         phi = normalise_shape(V[:, j])
+        lam: complex
         if scale == 0.0 or abs(w2[j]) <= rigid_rtol * scale:
             label, lam = RIGID_BODY, 0.0
         elif w2[j] > 0.0:
@@ -334,16 +336,13 @@ def modes_from_state_space(
     for field, group in (("position_states", position_states), ("velocity_states", velocity_states)):
         for s in group:
             if s not in index:
-                raise InputError(
-                    field, f"'{s}' is not a state; states are: {', '.join(state_names)}"
-                )
+                raise InputError(field, f"'{s}' is not a state; states are: {', '.join(state_names)}")
         if len(set(group)) != len(group):
             raise InputError(field, "names must be unique")
     if len(velocity_states) != len(position_states):
         raise InputError(
             "velocity_states",
-            f"expected one velocity per position state ({len(position_states)}), "
-            f"got {len(velocity_states)}",
+            f"expected one velocity per position state ({len(position_states)}), got {len(velocity_states)}",
         )
     if set(position_states) & set(velocity_states):
         raise InputError("velocity_states", "a state cannot be both position and velocity")
@@ -388,8 +387,8 @@ def modes_from_state_space(
 
     if zero_pos:
         P = np.array(zero_pos).T  # (p, m)
-        U, s, _ = np.linalg.svd(P, full_matrices=False)
-        rank = int(np.sum(s > 1e-6 * s[0]))
+        U, sv, _ = np.linalg.svd(P, full_matrices=False)
+        rank = int(np.sum(sv > 1e-6 * sv[0]))
         basis = U[:, :rank]
         # prefer real rigid shapes: a rigid-body null space is real, take the
         # real/imaginary parts and re-orthonormalise
@@ -398,7 +397,5 @@ def modes_from_state_space(
         basis = Ur[:, : int(np.sum(sr > 1e-6 * sr[0]))][:, :rank]
         for k in range(basis.shape[1]):
             phi = normalise_shape(basis[:, k])
-            modes.append(
-                _mode(0.0, phi, position_states, _energy_share(phi, M), RIGID_BODY, real_shape=True)
-            )
+            modes.append(_mode(0.0, phi, position_states, _energy_share(phi, M), RIGID_BODY, real_shape=True))
     return _sort(modes)

@@ -21,8 +21,8 @@ Three ways to get one:
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Mapping, Sequence
 
 import casadi as ca
 import numpy as np
@@ -99,16 +99,19 @@ class OperatingPoint:
 
     def as_dict(self) -> dict[str, float]:
         """All values by name (physical units)."""
-        return {n: float(v) for kind in ("x", "z", "p", "u")
-                for n, v in zip(getattr(self, f"{kind}_names"), getattr(self, kind))}
+        return {
+            n: float(v)
+            for kind in ("x", "z", "p", "u")
+            for n, v in zip(getattr(self, f"{kind}_names"), getattr(self, kind))
+        }
 
-    def with_values(self, values: Mapping[str, float] | None = None, **kw) -> "OperatingPoint":
+    def with_values(self, values: Mapping[str, float] | None = None, **kw) -> OperatingPoint:
         """A copy with some values replaced by name (physical units); ``t=`` sets the time."""
         new = {k: np.array(getattr(self, k)) for k in ("x", "z", "p", "u")}
         for name, v in (values or {}).items():
             kind, i = self._where(name)
             new[kind][i] = float(v)
-        return replace(self, **new, **kw)
+        return replace(self, x=new["x"], z=new["z"], p=new["p"], u=new["u"], **kw)
 
     def scaled(self, system: System) -> tuple[np.ndarray, np.ndarray]:
         """``(x / x_scale, z / z_scale)``: the scaled vectors the system's functions take."""
@@ -130,8 +133,19 @@ class OperatingPoint:
 
 # ----------------------------------------------------------------- constructors
 def _point(system: System, t, x, z, p, u, source, info=None) -> OperatingPoint:
-    return OperatingPoint(t, x, z, p, u, tuple(system.x_names), tuple(system.z_names), tuple(system.p_names),
-                          tuple(system.u_names), source, dict(info or {}))
+    return OperatingPoint(
+        t,
+        x,
+        z,
+        p,
+        u,
+        tuple(system.x_names),
+        tuple(system.z_names),
+        tuple(system.p_names),
+        tuple(system.u_names),
+        source,
+        dict(info or {}),
+    )
 
 
 def _u_vector(system: System, u: Mapping[str, float] | None) -> np.ndarray:
@@ -151,12 +165,20 @@ def _consistent_z(system: System, t, x_phys, p, u, z_guess_phys=None) -> np.ndar
     try:
         zs = system.consistent_z(t, x_phys / system.x_scale, p, u, guess)
     except RuntimeError as e:
-        raise InputError("z", f"no consistent algebraic variables found at t = {t:g} s: {str(e).splitlines()[-1]}") from e
+        raise InputError(
+            "z", f"no consistent algebraic variables found at t = {t:g} s: {str(e).splitlines()[-1]}"
+        ) from e
     return zs * system.z_scale
 
 
-def operating_point(system: System, t: float = 0.0, *, x: Mapping[str, float] | None = None,
-                    p: Mapping[str, float] | None = None, u: Mapping[str, float] | None = None) -> OperatingPoint:
+def operating_point(
+    system: System,
+    t: float = 0.0,
+    *,
+    x: Mapping[str, float] | None = None,
+    p: Mapping[str, float] | None = None,
+    u: Mapping[str, float] | None = None,
+) -> OperatingPoint:
     """The system's start state (with ``x`` overrides, physical units) at time ``t``.
 
     Parameters ``p`` (overrides, checked against their ranges) and inputs
@@ -177,7 +199,9 @@ def snapshot(system: System, results, t: float, *, refine_z: bool = True) -> Ope
     ``results.meta["parameters"][name]["value"]`` (the declared default when
     the result does not hold a parameter). With ``refine_z`` the algebraic
     variables are re-solved from the interpolated states (the interpolated
-    values are the first guess), so the point satisfies ``g = 0``.
+    values are the first guess), so the point satisfies ``g = 0``; if that
+    solve fails the interpolated values are kept and ``info["z_refine_failed"]``
+    says why. ``info["alg_residual_norm"]`` is ``|g|`` (scaled) at the point.
 
     Raises
     ------
@@ -195,7 +219,9 @@ def snapshot(system: System, results, t: float, *, refine_z: bool = True) -> Ope
         out = []
         for n in names:
             if n not in results:
-                raise InputError(n, f"the result has no channel '{n}' ({kind} of {system.name}); was it run with this system?")
+                raise InputError(
+                    n, f"the result has no channel '{n}' ({kind} of {system.name}); was it run with this system?"
+                )
             out.append(results.at(n, float(t)))
         return np.array(out, dtype=float)
 
@@ -207,12 +233,16 @@ def snapshot(system: System, results, t: float, *, refine_z: bool = True) -> Ope
     for i, n in enumerate(system.p_names):
         if n in stored:
             p[i] = float(stored[n]["value"] if isinstance(stored[n], Mapping) else stored[n])
+    info: dict = {}
     if refine_z and z.size:
         try:
             z = _consistent_z(system, float(t), x, p, u, z)
-        except InputError:
-            pass  # keep the interpolated values
-    return _point(system, t, x, z, p, u, f"snapshot t={float(t):g} s")
+        except InputError as err:  # keep the interpolated values, and say so
+            info["z_refine_failed"] = err.message
+    if z.size:
+        g = system.residual_function(float(t), x / system.x_scale, z / system.z_scale, p, u)[1]
+        info["alg_residual_norm"] = float(np.linalg.norm(np.asarray(g, dtype=float)))
+    return _point(system, t, x, z, p, u, f"snapshot t={float(t):g} s", info)
 
 
 class TrimError(WorkbenchError):
@@ -234,9 +264,19 @@ class TrimError(WorkbenchError):
         super().__init__(message)
 
 
-def trim(system: System, fixed: Mapping[str, float] | None = None, free: Sequence[str] = (), guess: Mapping[str, float] | None = None,
-         *, balance: Sequence[str] | None = None, t: float = 0.0, p: Mapping[str, float] | None = None,
-         u: Mapping[str, float] | None = None, tol: float = 1e-9, max_iter: int = 100) -> OperatingPoint:
+def trim(
+    system: System,
+    fixed: Mapping[str, float] | None = None,
+    free: Sequence[str] = (),
+    guess: Mapping[str, float] | None = None,
+    *,
+    balance: Sequence[str] | None = None,
+    t: float = 0.0,
+    p: Mapping[str, float] | None = None,
+    u: Mapping[str, float] | None = None,
+    tol: float = 1e-9,
+    max_iter: int = 100,
+) -> OperatingPoint:
     """Steady state: solve ``dx_i/dt = 0`` (i in ``balance``) and ``g = 0`` for the ``free`` unknowns and ``z``.
 
     Parameters
@@ -307,7 +347,9 @@ def trim(system: System, fixed: Mapping[str, float] | None = None, free: Sequenc
         if n not in system.x_names:
             raise unknown_name("state", n, system.x_names)
     if len(balance) != len(free):
-        raise InputError("balance", f"{len(free)} free unknowns but {len(balance)} balanced states {balance}; they must match")
+        raise InputError(
+            "balance", f"{len(free)} free unknowns but {len(balance)} balanced states {balance}; they must match"
+        )
     if not free and not system.z.numel():
         raise InputError("free", "nothing to solve: give at least one free unknown")
 
@@ -315,29 +357,45 @@ def trim(system: System, fixed: Mapping[str, float] | None = None, free: Sequenc
     scale = np.array([system.x_scale[system.index("x", n)] if kinds[n] == "x" else 1.0 for n in free])
     w = ca.MX.sym("w", len(free) + system.z.numel())
     rest = ca.MX.sym("rest", x.size + pv.size + uv.size)
-    xs_sym = rest[:x.size] / system.x_scale
-    p_sym = rest[x.size:x.size + pv.size]
-    u_sym = rest[x.size + pv.size:]
-    parts = {"x": [xs_sym[i] for i in range(x.size)], "p": [p_sym[i] for i in range(pv.size)], "u": [u_sym[i] for i in range(uv.size)]}
+    xs_sym = rest[: x.size] / system.x_scale
+    p_sym = rest[x.size : x.size + pv.size]
+    u_sym = rest[x.size + pv.size :]
+    parts = {
+        "x": [xs_sym[i] for i in range(x.size)],
+        "p": [p_sym[i] for i in range(pv.size)],
+        "u": [u_sym[i] for i in range(uv.size)],
+    }
     for j, n in enumerate(free):
         parts[kinds[n]][system.index(kinds[n], n)] = w[j]
-    z_sym = w[len(free):]
-    f, g = system.residual_function(t, ca.vertcat(*parts["x"]) if x.size else ca.MX(0, 1), z_sym,
-                                    ca.vertcat(*parts["p"]) if pv.size else ca.MX(0, 1),
-                                    ca.vertcat(*parts["u"]) if uv.size else ca.MX(0, 1))
+    z_sym = w[len(free) :]
+    f, g = system.residual_function(
+        t,
+        ca.vertcat(*parts["x"]) if x.size else ca.MX(0, 1),
+        z_sym,
+        ca.vertcat(*parts["p"]) if pv.size else ca.MX(0, 1),
+        ca.vertcat(*parts["u"]) if uv.size else ca.MX(0, 1),
+    )
     ib = [system.index("x", n) for n in balance]
     res = ca.vertcat(*[f[i] for i in ib], g)
     eq_names = [f"d/dt {n}" for n in balance] + list(system.alg_names)
     F = ca.Function("trim_residual", [w, rest], [res])
-    w0 = np.concatenate([[vecs[kinds[n]][system.index(kinds[n], n)] / s for n, s in zip(free, scale)],
-                         system.z_start / system.z_scale if system.z.numel() else []])
+    w0 = np.concatenate(
+        [
+            [vecs[kinds[n]][system.index(kinds[n], n)] / s for n, s in zip(free, scale)],
+            system.z_start / system.z_scale if system.z.numel() else [],
+        ]
+    )
     rest0 = np.concatenate([x, pv, uv])
     note = ""
     try:
         solver = ca.rootfinder("trim", "newton", F, {"abstol": tol, "max_iter": int(max_iter), "error_on_fail": False})
         w_sol = np.asarray(solver(w0, rest0)).ravel()
     except RuntimeError as e:  # e.g. a structurally singular Jacobian: some equation does not depend on any unknown
-        note = " (the Jacobian of the equations w.r.t. the unknowns is structurally singular)" if "singular" in str(e) else ""
+        note = (
+            " (the Jacobian of the equations w.r.t. the unknowns is structurally singular)"
+            if "singular" in str(e)
+            else ""
+        )
         w_sol = w0.copy()
     r = np.asarray(F(w_sol, rest0)).ravel() if np.all(np.isfinite(w_sol)) else np.full(len(eq_names), np.nan)
     if not np.all(np.isfinite(r)):  # report the start point's residual instead
@@ -346,8 +404,10 @@ def trim(system: System, fixed: Mapping[str, float] | None = None, free: Sequenc
     norm = float(np.linalg.norm(r))
     for j, n in enumerate(free):
         vecs[kinds[n]][system.index(kinds[n], n)] = w_sol[j] * scale[j]
-    zv = w_sol[len(free):] * system.z_scale
-    point = _point(system, t, vecs["x"], zv, vecs["p"], vecs["u"], "trim", {"residual_norm": norm, "equations": eq_names})
+    zv = w_sol[len(free) :] * system.z_scale
+    point = _point(
+        system, t, vecs["x"], zv, vecs["p"], vecs["u"], "trim", {"residual_norm": norm, "equations": eq_names}
+    )
     if not (norm <= tol * 10) or not np.all(np.isfinite(w_sol)):
         k = int(np.nanargmax(np.abs(r))) if r.size and np.any(np.isfinite(r)) else 0
         worst = eq_names[k] if eq_names else "?"
@@ -355,6 +415,8 @@ def trim(system: System, fixed: Mapping[str, float] | None = None, free: Sequenc
             f"trim did not converge: residual norm {norm:.4g} (tolerance {tol:g}) after at most {max_iter} Newton "
             f"iterations{note}; worst equation '{worst}' with residual {r[k]:.4g}. Check that the free unknowns "
             f"{free} can balance {eq_names}, or give a better guess.",
-            norm, worst, point,
+            norm,
+            worst,
+            point,
         )
     return point

@@ -53,8 +53,8 @@ Helical gears
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
 
@@ -178,9 +178,7 @@ class PlanetaryTorsionalModel:
         try:
             return self.names.index(name)
         except ValueError:
-            raise InputError(
-                "name", f"unknown coordinate '{name}'; coordinates are: {', '.join(self.names)}"
-            ) from None
+            raise InputError("name", f"unknown coordinate '{name}'; coordinates are: {', '.join(self.names)}") from None
 
     def modes(self, damped: bool | None = None, *, rigid_rtol: float = 1e-9) -> list[Mode]:
         """Modes via :func:`linearize.modes.modes_from_mass_stiffness`.
@@ -191,9 +189,7 @@ class PlanetaryTorsionalModel:
         ``'rotational mode'`` (Lin & Parker's classes for the torsional model).
         """
         use_c = bool(np.any(self.C)) if damped is None else bool(damped)
-        modes = modes_from_mass_stiffness(
-            self.M, self.K, self.C if use_c else None, self.names, rigid_rtol=rigid_rtol
-        )
+        modes = modes_from_mass_stiffness(self.M, self.K, self.C if use_c else None, self.names, rigid_rtol=rigid_rtol)
         out = []
         central = [s for s in self.names if s in _CENTRAL]
         for m in modes:
@@ -356,8 +352,7 @@ def planetary_torsional_model(
             if geo > r_carrier * (1.0 + 1e-12):  # r_c cos(alpha) = geo needs r_c >= geo
                 raise InputError(
                     "r_carrier",
-                    f"carrier radius must be at least {geo!r} m (from the base radii), "
-                    f"got {r_carrier!r}",
+                    f"carrier radius must be at least {geo!r} m (from the base radii), got {r_carrier!r}",
                 )
             if alpha is not None:
                 try:
@@ -386,13 +381,16 @@ def planetary_torsional_model(
         D[N + n, 2] = -rc_cos_rp
         D[N + n, 3 + n] = -r_b_planet
     D *= math.cos(beta_b)
-    J_c_eff = J_carrier + (N * m_planet * r_carrier**2 if carrier == "free" else 0.0)
+    J_c_eff = J_carrier + (N * m_planet * r_carrier**2 if carrier == "free" and r_carrier is not None else 0.0)
     inertias = np.array([J_sun, J_ring, J_c_eff] + [J_planet] * N)
     keep = [
         i
         for i, s in enumerate(full)
-        if not ((s == "sun" and sun == "fixed") or (s == "ring" and ring == "fixed")
-                or (s == "carrier" and carrier == "fixed"))
+        if not (
+            (s == "sun" and sun == "fixed")
+            or (s == "ring" and ring == "fixed")
+            or (s == "carrier" and carrier == "fixed")
+        )
     ]
     D = D[:, keep]
     k = np.concatenate([k_sp_a, k_rp_a])
@@ -401,11 +399,26 @@ def planetary_torsional_model(
     C = D.T @ (c[:, None] * D)
     M = np.diag(inertias[keep])
     params = dict(
-        J_sun=J_sun, J_ring=J_ring, J_carrier=J_carrier, J_planet=J_planet, m_planet=m_planet,
-        r_b_sun=r_b_sun, r_b_ring=r_b_ring, r_b_planet=r_b_planet, r_carrier=r_carrier,
-        k_sp=k_sp_a.tolist(), k_rp=k_rp_a.tolist(), n_planets=N, carrier=carrier, ring=ring,
-        sun=sun, alpha_sp=alpha_sp, alpha_rp=alpha_rp, c_sp=c_sp_a.tolist(),
-        c_rp=c_rp_a.tolist(), beta_b=beta_b,
+        J_sun=J_sun,
+        J_ring=J_ring,
+        J_carrier=J_carrier,
+        J_planet=J_planet,
+        m_planet=m_planet,
+        r_b_sun=r_b_sun,
+        r_b_ring=r_b_ring,
+        r_b_planet=r_b_planet,
+        r_carrier=r_carrier,
+        k_sp=k_sp_a.tolist(),
+        k_rp=k_rp_a.tolist(),
+        n_planets=N,
+        carrier=carrier,
+        ring=ring,
+        sun=sun,
+        alpha_sp=alpha_sp,
+        alpha_rp=alpha_rp,
+        c_sp=c_sp_a.tolist(),
+        c_rp=c_rp_a.tolist(),
+        beta_b=beta_b,
     )
     return PlanetaryTorsionalModel(
         names=tuple(full[i] for i in keep),

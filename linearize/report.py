@@ -7,12 +7,16 @@ drivetrain (the body and element groups are the caller's).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .drivetrain_modes import ELECTRICAL_POLE, DrivetrainMode
+
+if TYPE_CHECKING:
+    from .studies import FrequencyResponse
 
 __all__ = ["markdown_table", "mode_rows", "mode_table", "plot_mode_shapes", "plot_frequency_responses", "body_share"]
 
@@ -29,8 +33,13 @@ def body_share(mode: DrivetrainMode, prefix: str) -> float:
     return float(sum(v for k, v in mode.kinetic_energy_share.items() if k.startswith(prefix)))
 
 
-def mode_rows(modes: Sequence[DrivetrainMode], bodies: Sequence[str], elastic_groups: Sequence[str],
-              f_max_Hz: float = math.inf, electrical: bool = False) -> list[list[str]]:
+def mode_rows(
+    modes: Sequence[DrivetrainMode],
+    bodies: Sequence[str],
+    elastic_groups: Sequence[str],
+    f_max_Hz: float = math.inf,
+    electrical: bool = False,
+) -> list[list[str]]:
     """Rows (f, ζ, label, kinetic energy per body group, elastic energy per element group) of the mechanical modes.
 
     ``bodies`` and ``elastic_groups`` are name prefixes (``"gear.planet"``, ``"gear.sp"``).
@@ -40,18 +49,26 @@ def mode_rows(modes: Sequence[DrivetrainMode], bodies: Sequence[str], elastic_gr
         if (m.label == ELECTRICAL_POLE and not electrical) or m.frequency_Hz > f_max_Hz:
             continue
         ke = [f"{100 * body_share(m, b):.1f}" for b in bodies]
-        pe = [f"{100 * sum(v for k, v in m.elastic_energy_share.items() if k.startswith(g)):.1f}" for g in elastic_groups]
+        pe = [
+            f"{100 * sum(v for k, v in m.elastic_energy_share.items() if k.startswith(g)):.1f}" for g in elastic_groups
+        ]
         rows.append([f"{m.frequency_Hz:.1f}", f"{m.damping_ratio:.4f}", m.label, *ke, *pe])
     return rows
 
 
-def mode_table(modes: Sequence[DrivetrainMode], bodies: Sequence[str], elastic_groups: Sequence[str], **kw) -> list[str]:
+def mode_table(
+    modes: Sequence[DrivetrainMode], bodies: Sequence[str], elastic_groups: Sequence[str], **kw
+) -> list[str]:
     """Markdown table of :func:`mode_rows` with a header naming the energy columns."""
-    headers = ["f, Hz", "damping ratio", "label"] + [f"KE {b}*, %" for b in bodies] + [f"PE {g}*, %" for g in elastic_groups]
+    headers = (
+        ["f, Hz", "damping ratio", "label"] + [f"KE {b}*, %" for b in bodies] + [f"PE {g}*, %" for g in elastic_groups]
+    )
     return markdown_table(headers, mode_rows(modes, bodies, elastic_groups, **kw))
 
 
-def plot_mode_shapes(modes: Mapping[str, DrivetrainMode], path, bodies: Sequence[str] | None = None, title: str | None = None):
+def plot_mode_shapes(
+    modes: Mapping[str, DrivetrainMode], path, bodies: Sequence[str] | None = None, title: str | None = None
+):
     """Bar chart of body-angle amplitudes (real part, largest = 1) and kinetic-energy shares of some modes.
 
     ``modes``: caption → mode (e.g. ``{"gear mode, t = 0.2 s": m}``). Writes ``path`` (PNG).
@@ -84,7 +101,7 @@ def plot_mode_shapes(modes: Mapping[str, DrivetrainMode], path, bodies: Sequence
     return Path(path)
 
 
-def plot_frequency_responses(responses: Mapping[str, object], path, title: str | None = None):
+def plot_frequency_responses(responses: Mapping[str, FrequencyResponse], path, title: str | None = None):
     """Bode magnitude/phase of :class:`~linearize.studies.FrequencyResponse` objects (caption → response)."""
     import matplotlib
 

@@ -21,8 +21,8 @@ The damping NLP on these models is :mod:`linearize.modal_tuning`.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Mapping, Sequence
 
 import casadi as ca
 import numpy as np
@@ -64,9 +64,16 @@ class SymbolicLinearModel:
         return tuple(np.asarray(v, float) for v in f(*[values[n] for n in self.theta]))
 
 
-def symbolic_linear_model(system: System, op: OperatingPoint, theta: Mapping[str, ca.MX], *,
-                          inputs: Sequence[str] = (), outputs: Sequence[str] = (), stiffness: str = "frozen",
-                          n_average: int = 16) -> SymbolicLinearModel:
+def symbolic_linear_model(
+    system: System,
+    op: OperatingPoint,
+    theta: Mapping[str, ca.MX],
+    *,
+    inputs: Sequence[str] = (),
+    outputs: Sequence[str] = (),
+    stiffness: str = "frozen",
+    n_average: int = 16,
+) -> SymbolicLinearModel:
     """The linearisation of ``system`` at ``op`` with the parameters in ``theta`` symbolic (module docstring).
 
     Parameters
@@ -114,9 +121,9 @@ def symbolic_linear_model(system: System, op: OperatingPoint, theta: Mapping[str
     C, D = (hx[rows, :], hw[rows, :]) if rows else (ca.MX(0, fx.shape[0]), ca.MX(0, len(cols)))
     if zs.size:
         Kx = ca.solve(gz, gx)
-        Kw = ca.solve(gz, gw) if cols else None
         A = A - ca.mtimes(fz, Kx)
         if cols:
+            Kw = ca.solve(gz, gw)
             B = B - ca.mtimes(fz, Kw)
         if rows:
             C = C - ca.mtimes(hz[rows, :], Kx)
@@ -125,9 +132,10 @@ def symbolic_linear_model(system: System, op: OperatingPoint, theta: Mapping[str
     A, B, C, D = _affine_or_symbolic([A, B, C, D], th_sym, theta)
     if stiffness == "mesh-average" and any(el.phase_parameter for el in system.elastic_elements):
         th0 = {n: float(op[n]) for n in theta}
-        lin = dict(inputs=list(inputs), outputs=list(outputs) if outputs else [], n_average=n_average)
-        la = linearize(system, op.with_values(th0), stiffness="mesh-average", **lin)
-        lf = linearize(system, op.with_values(th0), stiffness="frozen", **lin)
+        ins, outs = list(inputs), list(outputs) if outputs else []
+        point = op.with_values(th0)
+        la = linearize(system, point, inputs=ins, outputs=outs, stiffness="mesh-average", n_average=n_average)
+        lf = linearize(system, point, inputs=ins, outputs=outs, stiffness="frozen", n_average=n_average)
         sx = system.x_scale
         A = A + (la.A - lf.A) * (sx[None, :] / sx[:, None])
         if cols:
@@ -136,7 +144,9 @@ def symbolic_linear_model(system: System, op: OperatingPoint, theta: Mapping[str
             C = C + (la.C - lf.C) * sx[None, :]
             if cols:
                 D = D + (la.D - lf.D)
-    return SymbolicLinearModel(A, B, C, D, tuple(system.x_names), tuple(inputs), tuple(outputs), op, dict(theta), stiffness)
+    return SymbolicLinearModel(
+        A, B, C, D, tuple(system.x_names), tuple(inputs), tuple(outputs), op, dict(theta), stiffness
+    )
 
 
 def _affine_or_symbolic(mats, th_sym: dict, theta: Mapping):
@@ -163,6 +173,6 @@ def _affine_or_symbolic(mats, th_sym: dict, theta: Mapping):
     out, k = [], 0
     for m in mats:
         n = m.numel()
-        out.append(ca.reshape(vec_new[k:k + n], m.shape[0], m.shape[1]))
+        out.append(ca.reshape(vec_new[k : k + n], m.shape[0], m.shape[1]))
         k += n
     return out

@@ -23,8 +23,23 @@ def flat_table(c):
 
 def planetary(sun, ring, *, table_sp, table_rp, extra=(), conns=(), **gear_options):
     """Carrier held; ``sun``/``ring`` are body blocks (Inertia or MotionTarget) connected to the gear ``gear``."""
-    gear = DynamicPlanetaryGear("gear", SP, RP, 3, table_sp, table_rp, J_planet=J_PLANET, m_planet=M_PLANET,
-                                planet_angle_scale=1.0, planet_speed_scale=100.0, **gear_options)
+    gear = DynamicPlanetaryGear(
+        "gear",
+        SP,
+        RP,
+        3,
+        table_sp,
+        table_rp,
+        J_planet=J_PLANET,
+        m_planet=M_PLANET,
+        planet_angle_scale=1.0,
+        planet_speed_scale=100.0,
+        **gear_options,
+    )
     blocks = [sun, ring, MotionTarget("carrier", J_CARRIER), gear, *extra]
-    base = [(f"{sun.name}.flange", "gear.sun"), (f"{ring.name}.flange", "gear.ring"), ("carrier.flange", "gear.carrier")]
+    base = [
+        (f"{sun.name}.flange", "gear.sun"),
+        (f"{ring.name}.flange", "gear.ring"),
+        ("carrier.flange", "gear.carrier"),
+    ]
     return System(blocks, base + list(conns)), gear

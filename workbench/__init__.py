@@ -8,8 +8,20 @@ into :class:`Results`.
 """
 
 from workbench.block import (
-    Block, Body, Elastic, Equations, Flange, FlangeSymbols, Parameter, Port, PowerPort, Storage, Symbols, Variable,
-    dc_port, dq_port,
+    Block,
+    Body,
+    Elastic,
+    Equations,
+    Flange,
+    FlangeSymbols,
+    Parameter,
+    Port,
+    PowerPort,
+    Storage,
+    Symbols,
+    Variable,
+    dc_port,
+    dq_port,
 )
 from workbench.composite import Composite
 from workbench.errors import InputError, SolverError, WorkbenchError
@@ -20,8 +32,30 @@ from workbench.system import System
 __version__ = "0.2.0"
 
 __all__ = [
-    "Block", "Body", "Composite", "Elastic", "Equations", "Flange", "FlangeSymbols", "Parameter", "Port", "PowerPort",
-    "Storage", "Symbols", "Variable", "dc_port", "dq_port",
-    "InputError", "SolverError", "WorkbenchError",
-    "Results", "simulate", "solver_options", "IDAS", "CVODES", "RK4", "Sampled", "System",
+    "Block",
+    "Body",
+    "Composite",
+    "Elastic",
+    "Equations",
+    "Flange",
+    "FlangeSymbols",
+    "Parameter",
+    "Port",
+    "PowerPort",
+    "Storage",
+    "Symbols",
+    "Variable",
+    "dc_port",
+    "dq_port",
+    "InputError",
+    "SolverError",
+    "WorkbenchError",
+    "Results",
+    "simulate",
+    "solver_options",
+    "IDAS",
+    "CVODES",
+    "RK4",
+    "Sampled",
+    "System",
 ]

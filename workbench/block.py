@@ -48,8 +48,8 @@ A new component is one subclass; no solver code changes.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
-from typing import Iterator, Mapping
 
 import casadi as ca
 
@@ -66,7 +66,9 @@ def check_name(field_name: str, name: str, *, dotted: bool = False) -> str:
         raise InputError(field_name, f"expected a non-empty name, got {name!r}")
     if dotted:
         if any(not part for part in name.split(".")):
-            raise InputError(field_name, f"block name must be a non-empty string without empty dotted parts, got {name!r}")
+            raise InputError(
+                field_name, f"block name must be a non-empty string without empty dotted parts, got {name!r}"
+            )
     elif "." in name:
         raise InputError(field_name, f"local names hold no dots, got {name!r}")
     return name
@@ -116,7 +118,9 @@ class Variable:
         if not (isinstance(self.scale, (int, float)) and math.isfinite(self.scale) and self.scale > 0):
             raise InputError(self.name, f"scale must be a finite number > 0 {self.unit}, got {self.scale!r}")
         if self.kind not in KINDS:
-            raise InputError(self.name, f"unknown kind '{self.kind}'; valid kinds are: {', '.join(repr(k) for k in KINDS)}")
+            raise InputError(
+                self.name, f"unknown kind '{self.kind}'; valid kinds are: {', '.join(repr(k) for k in KINDS)}"
+            )
 
 
 @dataclass(frozen=True)

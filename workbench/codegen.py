@@ -6,7 +6,7 @@ shared library (cached by a hash of the function and the flags), and calls it
 through ``ctypes`` with pointers into numpy arrays. That avoids two costs of
 calling CasADi from Python on large data: the virtual machine's evaluation
 and the conversion of the result (a ``DM``) into numpy, which costs about
-40 ns per number (DESIGN.md "Solving": ``.full()`` on 100 MB takes 1.5 s).
+40 ns per number (measured: ``.full()`` on 100 MB takes 1.5 s).
 
 Where no C compiler is found, the same interface evaluates the function with
 CasADi's virtual machine, after a one-line warning (slower, same results).
@@ -90,15 +90,18 @@ class CompiledFunction:
         self.compiled = False
         compiler = find_compiler() if compile else None
         if compile and compiler is None:
-            warnings.warn("no C compiler found: running CasADi's virtual machine instead (slower, same results)",
-                          CompilerWarning, stacklevel=2)
+            warnings.warn(
+                "no C compiler found: running CasADi's virtual machine instead (slower, same results)",
+                CompilerWarning,
+                stacklevel=2,
+            )
         if compiler is not None:
             self._load(self._build(compiler, flags))
             self.compiled = True
 
     # ------------------------------------------------------------------ build
     def _build(self, compiler: str, flags) -> Path:
-        blob = self.f.serialize() + "|" + " ".join(flags) + "|" + ca.__version__
+        blob = self.f.serialize() + "|" + " ".join(flags) + "|" + ca.CasadiMeta.version()
         key = hashlib.sha1(blob.encode()).hexdigest()[:16]
         so = cache_dir() / f"{self.name}_{key}.so"
         if so.exists():
@@ -123,8 +126,13 @@ class CompiledFunction:
         self._lib = ctypes.CDLL(str(so))
         fn = getattr(self._lib, self.name)
         fn.restype = ctypes.c_int
-        fn.argtypes = [ctypes.POINTER(ctypes.c_void_p), ctypes.POINTER(ctypes.c_void_p),
-                       ctypes.POINTER(ctypes.c_longlong), ctypes.POINTER(ctypes.c_double), ctypes.c_int]
+        fn.argtypes = [
+            ctypes.POINTER(ctypes.c_void_p),
+            ctypes.POINTER(ctypes.c_void_p),
+            ctypes.POINTER(ctypes.c_longlong),
+            ctypes.POINTER(ctypes.c_double),
+            ctypes.c_int,
+        ]
         self._fn = fn
         f = self.f
         self._arg = (ctypes.c_void_p * max(f.sz_arg(), 1))()
@@ -150,19 +158,29 @@ class CompiledFunction:
             shaped = False
             for i, (o, (r, c)) in enumerate(zip(out, self.shape_out)):
                 if o.size != r * c or o.dtype != np.float64 or not (o.flags.c_contiguous or o.flags.f_contiguous):
-                    raise InputError(f"{self.name}.{self.f.name_out(i)}", f"output buffer must be contiguous float64 with {r * c} numbers")
+                    raise InputError(
+                        f"{self.name}.{self.f.name_out(i)}",
+                        f"output buffer must be contiguous float64 with {r * c} numbers",
+                    )
         if not self.compiled:
             res = self.f(*[v.reshape(shape, order="F") for v, shape in zip(flat, self.shape_in)])
-            res = [res] if self.f.n_out() == 1 else res
-            for o, r in zip(out, res):
-                o.reshape(-1, order="A")[:] = np.asarray(r).reshape(-1, order="F")  # memory order = column-major data
+            values = [res] if self.f.n_out() == 1 else list(res)
+            for o, value in zip(out, values):
+                o.reshape(-1, order="A")[:] = np.asarray(value).reshape(
+                    -1, order="F"
+                )  # memory order = column-major data
         else:
             for i, v in enumerate(flat):
                 self._arg[i] = v.ctypes.data
             for i, o in enumerate(out):
                 self._res[i] = o.ctypes.data
-            flag = self._fn(self._arg, self._res, self._iw.ctypes.data_as(ctypes.POINTER(ctypes.c_longlong)),
-                            self._w.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), 0)
+            flag = self._fn(
+                self._arg,
+                self._res,
+                self._iw.ctypes.data_as(ctypes.POINTER(ctypes.c_longlong)),
+                self._w.ctypes.data_as(ctypes.POINTER(ctypes.c_double)),
+                0,
+            )
             if flag != 0:
                 raise WorkbenchError(f"compiled {self.name} returned error flag {flag}")
         if shaped:

@@ -24,6 +24,7 @@ class InputError(WorkbenchError, ValueError):
 
     def __init__(self, field: str, message: str):
         self.field = field
+        self.message = message
         super().__init__(f"{field}: {message}")
 
 
@@ -48,5 +49,7 @@ class SolverError(WorkbenchError, RuntimeError):
 def unknown_name(kind: str, name: str, valid) -> InputError:
     """An :class:`InputError` for an unknown name that lists the valid ones."""
     valid = sorted(valid)
+    if not valid:
+        return InputError(name, f"unknown {kind} '{name}'; there are no {kind}s here")
     shown = ", ".join(valid[:60]) + (" ..." if len(valid) > 60 else "")
     return InputError(name, f"unknown {kind} '{name}'; valid {kind}s are: {shown}")

@@ -10,9 +10,10 @@ problems the same way.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable, Mapping
 from importlib import metadata
 from pathlib import Path
-from typing import Callable, Mapping, Protocol
+from typing import Protocol
 
 from workbench.errors import InputError, unknown_name
 from workbench.results import Results
@@ -51,8 +52,15 @@ class Problem(Protocol):
     def solver(self, name: str | None = None, **settings) -> BackendOptions:
         """The option set a run uses: backend ``name`` (default the problem's) with ``settings`` applied."""
 
-    def run(self, case: str, *, t_end: float | None = None, fs: float | None = None,
-            solver: BackendOptions | None = None, progress: Callable[[float, float], None] | None = None) -> Results:
+    def run(
+        self,
+        case: str,
+        *,
+        t_end: float | None = None,
+        fs: float | None = None,
+        solver: BackendOptions | None = None,
+        progress: Callable[[float, float], None] | None = None,
+    ) -> Results:
         """Simulate one case."""
 
     def summary(self, runs: dict[str, Results]) -> dict:
@@ -78,7 +86,9 @@ def choose_solver(defaults: Mapping[str, BackendOptions], name: str | None, prob
     fields = [f.name for f in dataclasses.fields(base)]
     for key in settings:
         if key not in fields:
-            raise InputError(key, f"option '{key}' does not apply to solver '{name}'; its options are: {', '.join(fields)}")
+            raise InputError(
+                key, f"option '{key}' does not apply to solver '{name}'; its options are: {', '.join(fields)}"
+            )
     return dataclasses.replace(base, **settings) if settings else base
 
 

@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import json
 import platform
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping
 
 import numpy as np
 
@@ -94,7 +94,7 @@ class Results:
             raise InputError("t", f"time {t!r} s is outside the result, which spans [{self.t[0]:g}, {self.t[-1]:g}] s")
         return float(np.interp(t, self.t, self[name]))
 
-    def window(self, t0: float, t1: float) -> "Results":
+    def window(self, t0: float, t1: float) -> Results:
         """The part of the result with ``t0 <= t <= t1``."""
         m = (self.t >= t0) & (self.t <= t1)
         return Results(self.t[m], {k: v[m] for k, v in self.data.items()}, dict(self.units), dict(self.meta))
@@ -124,13 +124,15 @@ class Results:
             f.create_dataset("t", data=self.t)
             g = f.create_group("channels")
             for name, v in self.data.items():
-                d = g.create_dataset(name.replace("/", "|"), data=v, compression="gzip", compression_opts=1, shuffle=True)
+                d = g.create_dataset(
+                    name.replace("/", "|"), data=v, compression="gzip", compression_opts=1, shuffle=True
+                )
                 d.attrs["unit"] = self.units.get(name, "")
                 d.attrs["name"] = name
         return path
 
     @classmethod
-    def load(cls, path: str | Path, group: str | None = None) -> "Results":
+    def load(cls, path: str | Path, group: str | None = None) -> Results:
         """Read a result written by :meth:`save` (from ``group`` if given)."""
         import h5py
 
@@ -138,8 +140,13 @@ class Results:
             if group is not None and group not in root:
                 raise unknown_name("result group", group, list(root))
             f = root[group] if group else root
+            runs = [k for k, v in root.items() if getattr(v, "attrs", {}).get("format") == FORMAT]
+            if group is None and f.attrs.get("format") != FORMAT and runs:
+                raise InputError("group", f"{path} holds several runs; pass group= one of: {', '.join(runs)}")
             if f.attrs.get("format") != FORMAT:
-                raise InputError(str(path), f"not a workbench result file (format {f.attrs.get('format')!r}, expected {FORMAT!r})")
+                raise InputError(
+                    str(path), f"not a workbench result file (format {f.attrs.get('format')!r}, expected {FORMAT!r})"
+                )
             t = f["t"][...]
             stored = {str(d.attrs["name"]): d for d in f["channels"].values()}
             data, units = {}, {}
@@ -160,8 +167,9 @@ class Results:
 
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        mdict = {"t": self.t}
-        units, names = {}, {}
+        mdict: dict[str, object] = {"t": self.t}
+        units: dict[str, str] = {}
+        names: dict[str, str] = {}
         for name, v in self.data.items():
             key = _matlab_name(name)
             if key in mdict:

@@ -35,11 +35,25 @@ from scipy.signal import ShortTimeFFT, butter, find_peaks, get_window, sosfiltfi
 from workbench.errors import InputError
 
 __all__ = [
-    "Spectrogram", "AngleSignal", "OrderSpectrum", "OrderMap", "OrderTrace",
-    "Crossing", "Campbell",
-    "antialias", "resample", "spectrogram", "shaft_speed", "order_track",
-    "order_spectrum", "order_map", "order_lines", "order_amplitude",
-    "campbell", "crossing_times", "dominant_orders",
+    "Spectrogram",
+    "AngleSignal",
+    "OrderSpectrum",
+    "OrderMap",
+    "OrderTrace",
+    "Crossing",
+    "Campbell",
+    "antialias",
+    "resample",
+    "spectrogram",
+    "shaft_speed",
+    "order_track",
+    "order_spectrum",
+    "order_map",
+    "order_lines",
+    "order_amplitude",
+    "campbell",
+    "crossing_times",
+    "dominant_orders",
 ]
 
 _T_RTOL = 1e-4  # allowed deviation of a time step from the mean step (relative)
@@ -77,9 +91,12 @@ def _uniform_time(t) -> tuple[np.ndarray, float]:
     if dt <= 0.0 or np.any(d <= 0.0):
         raise InputError("t", "expected strictly increasing time samples (s)")
     if np.max(np.abs(d - dt)) > _T_RTOL * dt:
-        raise InputError("t", f"expected a uniform time grid (steps within {_T_RTOL:g} of the "
-                              f"mean step {dt:.6g} s); steps range from {d.min():.6g} to "
-                              f"{d.max():.6g} s - resample the channel first")
+        raise InputError(
+            "t",
+            f"expected a uniform time grid (steps within {_T_RTOL:g} of the "
+            f"mean step {dt:.6g} s); steps range from {d.min():.6g} to "
+            f"{d.max():.6g} s - resample the channel first",
+        )
     return t, 1.0 / dt
 
 
@@ -100,8 +117,7 @@ def _int_at_least(field: str, value, low: int) -> int:
 
 
 # --------------------------------------------------------------------------- STFT core
-def _stft(x: np.ndarray, fs: float, nperseg: int, hop: int, window, oversample: int,
-          detrend, scaling: str = "peak"):
+def _stft(x: np.ndarray, fs: float, nperseg: int, hop: int, window, oversample: int, detrend, scaling: str = "peak"):
     """Magnitude STFT over full windows only (no edge padding).
 
     Returns the slice centre indices (samples), the frequency axis (in cycles
@@ -110,15 +126,13 @@ def _stft(x: np.ndarray, fs: float, nperseg: int, hop: int, window, oversample: 
     try:
         win = get_window(window, nperseg, fftbins=True)
     except (ValueError, TypeError) as exc:
-        raise InputError("window", f"expected a scipy.signal.get_window name, got {window!r} "
-                                   f"({exc})") from None
+        raise InputError("window", f"expected a scipy.signal.get_window name, got {window!r} ({exc})") from None
     if detrend not in (None, "constant", "linear"):
         raise InputError("detrend", f"expected 'constant', 'linear' or None, got {detrend!r}")
     oversample = _int_at_least("oversample", oversample, 1)
-    sft = ShortTimeFFT(win, hop, fs, fft_mode="onesided2X", scale_to="magnitude",
-                       mfft=oversample * nperseg)
+    sft = ShortTimeFFT(win, hop, fs, fft_mode="onesided2X", scale_to="magnitude", mfft=oversample * nperseg)
     mid = sft.m_num_mid
-    p0 = -(-mid // hop)                       # first slice fully inside the signal
+    p0 = -(-mid // hop)  # first slice fully inside the signal
     p1 = (x.size - nperseg + mid) // hop + 1  # one past the last full slice
     if p1 <= p0:
         return None
@@ -167,15 +181,17 @@ def antialias(x, fs, f_cut, order: int = 8) -> np.ndarray:
     fs = _positive("fs", fs)
     f_cut = _positive("f_cut", f_cut)
     if f_cut >= fs / 2.0:
-        raise InputError("f_cut", f"expected a cut-off below the Nyquist frequency "
-                                  f"fs/2 = {fs / 2:.6g} Hz, got {f_cut:.6g} Hz")
+        raise InputError(
+            "f_cut", f"expected a cut-off below the Nyquist frequency fs/2 = {fs / 2:.6g} Hz, got {f_cut:.6g} Hz"
+        )
     order = _int_at_least("order", order, 1)
     x = _signal("x", x)
     sos = butter(order, f_cut, btype="low", fs=fs, output="sos")
     padlen = 3 * (2 * len(sos) + 1)
     if x.size <= padlen:
-        raise InputError("x", f"expected more than {padlen} samples for an order-{order} "
-                              f"zero-phase filter, got {x.size}")
+        raise InputError(
+            "x", f"expected more than {padlen} samples for an order-{order} zero-phase filter, got {x.size}"
+        )
     return sosfiltfilt(sos, x, padlen=padlen)
 
 
@@ -208,12 +224,15 @@ def resample(t, x, fs_new, f_cut=None, order: int = 8) -> tuple[np.ndarray, np.n
     x = _signal("x", x, t.size)
     fs_new = _positive("fs_new", fs_new)
     if fs_new > fs * (1.0 + 1e-9):
-        raise InputError("fs_new", f"expected a rate at most the present {fs:.6g} Hz "
-                                   f"(resample only reduces the rate), got {fs_new:.6g} Hz")
+        raise InputError(
+            "fs_new",
+            f"expected a rate at most the present {fs:.6g} Hz (resample only reduces the rate), got {fs_new:.6g} Hz",
+        )
     f_cut = 0.4 * fs_new if f_cut is None else _positive("f_cut", f_cut)
     if fs_new < 2.0 * f_cut:
-        raise InputError("fs_new", f"expected at least twice the cut-off 2*f_cut = "
-                                   f"{2 * f_cut:.6g} Hz, got {fs_new:.6g} Hz")
+        raise InputError(
+            "fs_new", f"expected at least twice the cut-off 2*f_cut = {2 * f_cut:.6g} Hz, got {fs_new:.6g} Hz"
+        )
     xf = antialias(x, fs, f_cut, order)
     q = fs / fs_new
     if abs(q - round(q)) < 1e-9 * q:
@@ -262,9 +281,19 @@ class Spectrogram:
         return np.maximum(out, floor_dB)
 
 
-def spectrogram(t, x, *, window_s, overlap=0.75, scaling="peak", db_ref=None,
-                window="hann", detrend="constant", oversample: int = 4,
-                unit: str = "") -> Spectrogram:
+def spectrogram(
+    t,
+    x,
+    *,
+    window_s,
+    overlap=0.75,
+    scaling="peak",
+    db_ref=None,
+    window="hann",
+    detrend="constant",
+    oversample: int = 4,
+    unit: str = "",
+) -> Spectrogram:
     """Short-time amplitude spectrum of a signal on a uniform time grid.
 
     Parameters
@@ -303,15 +332,16 @@ def spectrogram(t, x, *, window_s, overlap=0.75, scaling="peak", db_ref=None,
     db_ref = 1.0 if db_ref is None else _positive("db_ref", db_ref)
     nperseg = int(round(window_s * fs))
     if nperseg > t.size:
-        raise InputError("window_s", f"expected a window no longer than the signal "
-                                     f"({t.size / fs:.6g} s), got {window_s:.6g} s")
+        raise InputError(
+            "window_s", f"expected a window no longer than the signal ({t.size / fs:.6g} s), got {window_s:.6g} s"
+        )
     if nperseg < 4:
-        raise InputError("window_s", f"expected a window of at least 4 samples "
-                                     f"({4 / fs:.3g} s), got {window_s:.6g} s")
+        raise InputError("window_s", f"expected a window of at least 4 samples ({4 / fs:.3g} s), got {window_s:.6g} s")
     hop = max(1, int(round(nperseg * (1.0 - _overlap(overlap)))))
     centres, f, mag, _ = _stft(x, fs, nperseg, hop, window, oversample, detrend, scaling)
-    return Spectrogram(t_s=t[0] + centres / fs, f_Hz=f, magnitude=mag, scaling=scaling,
-                       unit=unit, db_ref=db_ref, window_s=nperseg / fs)
+    return Spectrogram(
+        t_s=t[0] + centres / fs, f_Hz=f, magnitude=mag, scaling=scaling, unit=unit, db_ref=db_ref, window_s=nperseg / fs
+    )
 
 
 # --------------------------------------------------------------------------- order tracking
@@ -396,15 +426,17 @@ def order_track(t, x, shaft_angle, *, samples_per_rev=None, max_order=None) -> A
     a = np.maximum.accumulate(direction * (a - a[0]))
     turned = a[-1]
     if turned <= 1e-12 * max(1.0, float(np.max(np.abs(shaft_angle)))):
-        raise InputError("shaft_angle", "the reference shaft never turns (its angle is "
-                                        "constant); expected a turning shaft angle in rad")
+        raise InputError(
+            "shaft_angle",
+            "the reference shaft never turns (its angle is constant); expected a turning shaft angle in rad",
+        )
     if samples_per_rev is None:
         if max_order is not None:
             target = 2.56 * _positive("max_order", max_order)
         else:
             f_shaft_max = float(np.max(np.gradient(a, t))) / (2.0 * math.pi)
             target = fs / f_shaft_max if f_shaft_max > 0 else 64.0
-        samples_per_rev = int(2 ** math.ceil(math.log2(min(max(target, 16.0), 2.0 ** 16))))
+        samples_per_rev = int(2 ** math.ceil(math.log2(min(max(target, 16.0), 2.0**16))))
     spr = _int_at_least("samples_per_rev", samples_per_rev, 4)
     step = 2.0 * math.pi / spr
     n_ang = int(math.floor(turned / step * (1.0 + 1e-12))) + 1
@@ -419,12 +451,14 @@ def _angle_stft(track: AngleSignal, revs_per_window, overlap, window, oversample
     revs = _positive("revs_per_window", revs_per_window)
     nperseg = int(round(revs * spr))
     if nperseg > track.x.size or nperseg < 4:
-        raise InputError("shaft_angle", f"the reference shaft turns {track.revolutions:.4g} "
-                                        f"revolutions; expected at least one analysis window "
-                                        f"of revs_per_window = {revs:.4g} revolutions")
+        raise InputError(
+            "shaft_angle",
+            f"the reference shaft turns {track.revolutions:.4g} "
+            f"revolutions; expected at least one analysis window "
+            f"of revs_per_window = {revs:.4g} revolutions",
+        )
     hop = max(1, int(round(nperseg * (1.0 - _overlap(overlap)))))
-    centres, orders, mag, mid = _stft(track.x, float(spr), nperseg, hop, window, oversample,
-                                      detrend)
+    centres, orders, mag, mid = _stft(track.x, float(spr), nperseg, hop, window, oversample, detrend)
     return centres, orders, mag, mid, nperseg
 
 
@@ -456,9 +490,19 @@ class OrderSpectrum:
         return float(self.amplitude[sel].max()) if np.any(sel) else float("nan")
 
 
-def order_spectrum(t, x, shaft_angle, *, revs_per_window=None, overlap=0.5,
-                   samples_per_rev=None, max_order=None, window="hann",
-                   oversample: int = 4, detrend="constant") -> OrderSpectrum:
+def order_spectrum(
+    t,
+    x,
+    shaft_angle,
+    *,
+    revs_per_window=None,
+    overlap=0.5,
+    samples_per_rev=None,
+    max_order=None,
+    window="hann",
+    oversample: int = 4,
+    detrend="constant",
+) -> OrderSpectrum:
     """Order spectrum of a signal against a reference shaft (peak scaling).
 
     The signal is order tracked (:func:`order_track`), cut into windows of
@@ -488,12 +532,14 @@ def order_spectrum(t, x, shaft_angle, *, revs_per_window=None, overlap=0.5,
     if revs_per_window is None:
         revs_per_window = math.floor(track.revolutions * (1.0 + 1e-9))
         if revs_per_window < 1:
-            raise InputError("shaft_angle", f"the reference shaft turns only "
-                                            f"{track.revolutions:.4g} revolutions; expected at "
-                                            f"least one for an order spectrum")
-    _, orders, mag, _, nperseg = _angle_stft(track, revs_per_window, overlap, window,
-                                             oversample, detrend)
-    amp = np.sqrt(np.mean(mag ** 2, axis=1))
+            raise InputError(
+                "shaft_angle",
+                f"the reference shaft turns only "
+                f"{track.revolutions:.4g} revolutions; expected at "
+                f"least one for an order spectrum",
+            )
+    _, orders, mag, _, nperseg = _angle_stft(track, revs_per_window, overlap, window, oversample, detrend)
+    amp = np.sqrt(np.mean(mag**2, axis=1))
     return OrderSpectrum(orders, amp, nperseg / track.samples_per_rev, mag.shape[1])
 
 
@@ -522,9 +568,19 @@ class OrderMap:
     revs_per_window: float
 
 
-def order_map(t, x, shaft_angle, *, revs_per_window, overlap=0.5, samples_per_rev=None,
-              max_order=None, window="hann", oversample: int = 1,
-              detrend="constant") -> OrderMap:
+def order_map(
+    t,
+    x,
+    shaft_angle,
+    *,
+    revs_per_window,
+    overlap=0.5,
+    samples_per_rev=None,
+    max_order=None,
+    window="hann",
+    oversample: int = 1,
+    detrend="constant",
+) -> OrderMap:
     """Order map: amplitude over order and mean shaft speed per window.
 
     Parameters
@@ -541,8 +597,7 @@ def order_map(t, x, shaft_angle, *, revs_per_window, overlap=0.5, samples_per_re
     OrderMap
     """
     track = order_track(t, x, shaft_angle, samples_per_rev=samples_per_rev, max_order=max_order)
-    centres, orders, mag, mid, nperseg = _angle_stft(track, revs_per_window, overlap, window,
-                                                     oversample, detrend)
+    centres, orders, mag, mid, nperseg = _angle_stft(track, revs_per_window, overlap, window, oversample, detrend)
     first = centres - mid
     last = first + nperseg - 1
     dt = track.t_s[last] - track.t_s[first]
@@ -599,8 +654,7 @@ class OrderTrace:
     amplitude: np.ndarray
 
 
-def order_amplitude(source, order, *, t=None, speed_rad_s=None, shaft_angle=None,
-                    half_width=None) -> OrderTrace:
+def order_amplitude(source, order, *, t=None, speed_rad_s=None, shaft_angle=None, half_width=None) -> OrderTrace:
     """Amplitude of an order over time, following its line through a map.
 
     Parameters
@@ -640,8 +694,10 @@ def order_amplitude(source, order, *, t=None, speed_rad_s=None, shaft_angle=None
     if not isinstance(source, Spectrogram):
         raise InputError("source", f"expected a Spectrogram or OrderMap, got {type(source).__name__}")
     if t is None or (speed_rad_s is None) == (shaft_angle is None):
-        raise InputError("speed_rad_s", "expected t and exactly one of speed_rad_s (rad/s) or "
-                                        "shaft_angle (rad) for a spectrogram source")
+        raise InputError(
+            "speed_rad_s",
+            "expected t and exactly one of speed_rad_s (rad/s) or shaft_angle (rad) for a spectrogram source",
+        )
     t = _signal("t", t)
     w = shaft_speed(t, shaft_angle) if speed_rad_s is None else _signal("speed_rad_s", speed_rad_s, t.size)
     w_spec = np.interp(source.t_s, t, w)
@@ -656,8 +712,9 @@ def order_amplitude(source, order, *, t=None, speed_rad_s=None, shaft_angle=None
     return OrderTrace(order, source.t_s, w_spec, f_line, amp)
 
 
-def dominant_orders(t, x, shaft_angle, n: int = 5, *, min_order: float = 0.5,
-                    **spectrum_options) -> tuple[np.ndarray, np.ndarray]:
+def dominant_orders(
+    t, x, shaft_angle, n: int = 5, *, min_order: float = 0.5, **spectrum_options
+) -> tuple[np.ndarray, np.ndarray]:
     """The ``n`` strongest orders of a signal.
 
     Parameters
@@ -724,13 +781,18 @@ def crossing_times(t, speed, orders, f0_Hz) -> dict[float, np.ndarray]:
     if t.size < 2 or np.any(np.diff(t) <= 0):
         raise InputError("t", "expected at least 2 strictly increasing time samples (s)")
     w = _signal("speed", speed, t.size)
-    f0 = np.broadcast_to(np.asarray(f0_Hz, dtype=float), t.shape) if np.ndim(f0_Hz) == 0 \
+    f0 = (
+        np.broadcast_to(np.asarray(f0_Hz, dtype=float), t.shape)
+        if np.ndim(f0_Hz) == 0
         else _signal("f0_Hz", f0_Hz, t.size)
+    )
     if not np.all(np.isfinite(f0)) or np.any(f0 <= 0):
         raise InputError("f0_Hz", f"expected positive eigenfrequencies in Hz, got {f0_Hz!r}")
     lines = order_lines(w, orders)
-    return {float(k): _zero_crossings(t, line - f0)
-            for k, line in zip(np.atleast_1d(np.asarray(orders, dtype=float)), lines)}
+    return {
+        float(k): _zero_crossings(t, line - f0)
+        for k, line in zip(np.atleast_1d(np.asarray(orders, dtype=float)), lines)
+    }
 
 
 @dataclass(frozen=True)
@@ -795,13 +857,14 @@ def _f0_band(f0_band_Hz, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     elif a.shape == (n, 2):
         lo, hi = a[:, 0], a[:, 1]
     else:
-        raise InputError("f0_band_Hz", f"expected f0 in Hz as a number, a (low, high) pair, an "
-                                       f"array over the {n} speeds (or {n} x 2), or a callable "
-                                       f"of speed returning one of these; got shape {a.shape}")
-    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))) or np.any(lo <= 0) \
-            or np.any(hi < lo):
-        raise InputError("f0_band_Hz", "expected positive finite frequencies (Hz) with "
-                                       "low <= high")
+        raise InputError(
+            "f0_band_Hz",
+            f"expected f0 in Hz as a number, a (low, high) pair, an "
+            f"array over the {n} speeds (or {n} x 2), or a callable "
+            f"of speed returning one of these; got shape {a.shape}",
+        )
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))) or np.any(lo <= 0) or np.any(hi < lo):
+        raise InputError("f0_band_Hz", "expected positive finite frequencies (Hz) with low <= high")
     return np.array(lo), np.array(hi)
 
 

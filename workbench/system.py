@@ -38,8 +38,9 @@ itself without passing a state or an algebraic variable) is named at once.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Callable, Iterable, Mapping, Sequence
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -199,12 +200,24 @@ class System:
     parameters are symbolic, so changing a value needs no rebuild.
     """
 
-    def __init__(self, blocks: Sequence[Block | Composite], connections: Iterable[tuple[str, str]] = (), *,
-                 external: Iterable[str] = (), derived: Mapping[str, Callable] | None = None,
-                 freeze: Iterable[str] = (), name: str = "system"):
+    def __init__(
+        self,
+        blocks: Sequence[Block | Composite],
+        connections: Iterable[tuple[str, str]] = (),
+        *,
+        external: Iterable[str] = (),
+        derived: Mapping[str, Callable] | None = None,
+        freeze: Iterable[str] = (),
+        name: str = "system",
+    ):
         self.name = name
-        self._spec = {"blocks": list(blocks), "connections": [tuple(c) for c in connections],
-                      "external": list(external), "derived": dict(derived or {}), "freeze": list(freeze)}
+        self._spec: dict[str, Any] = {
+            "blocks": list(blocks),
+            "connections": [tuple(c) for c in connections],
+            "external": list(external),
+            "derived": dict(derived or {}),
+            "freeze": list(freeze),
+        }
         self._cache: dict = {}
         self._build(**self._spec)
 
@@ -217,6 +230,7 @@ class System:
         alias_ports: dict[str, Port] = {}  # exported composite inputs and outputs
         alias_outputs: list[str] = []
         composite_connectors: dict[str, tuple[str, PowerPort]] = {}
+        self._composite_wires: set[tuple[str, str]] = set()  # connections given by composites (their insides)
         self._flatten(blocks, flat_connections, junctions, alias_ports, alias_outputs, composite_connectors)
         for c in connections:
             if len(c) != 2 or not all(isinstance(e, str) for e in c):
@@ -226,13 +240,17 @@ class System:
         seen: set = set()
         for c in flat_connections:
             if c in seen or (c[1], c[0]) in seen:
-                raise InputError(f"{c[0]} -> {c[1]}", "connection listed twice; list each connection once "
-                                                      "(a summing input would count the source twice)")
+                raise InputError(
+                    f"{c[0]} -> {c[1]}",
+                    "connection listed twice; list each connection once (a summing input would count the source twice)",
+                )
             seen.add(c)
 
         decls = {b.name: self._declare(b) for b in self.blocks.values()}
         # ---------------------------------------------------------- classify connections
-        flange_points: dict[str, tuple[str, str] | None] = {f"{b}.{f}": (b, f) for b, d in decls.items() for f in d.flanges}
+        flange_points: dict[str, tuple[str, str] | None] = {
+            f"{b}.{f}": (b, f) for b, d in decls.items() for f in d.flanges
+        }
         flange_points |= {j: None for j in junctions}
         connectors = {f"{b}.{k}": (b, c) for b, d in decls.items() for k, c in d.connectors.items()}
         connectors |= composite_connectors
@@ -244,8 +262,11 @@ class System:
             if a in flange_points or b in flange_points:
                 for e in (a, b):
                     if e not in flange_points:
-                        raise InputError(f"{a} -> {b}", f"'{e}' is not a flange; a flange connects only to a flange "
-                                                        f"(flanges: {', '.join(sorted(flange_points)[:40])})")
+                        raise InputError(
+                            f"{a} -> {b}",
+                            f"'{e}' is not a flange; a flange connects only to a flange "
+                            f"(flanges: {', '.join(sorted(flange_points)[:40])})",
+                        )
                 uf.union(a, b)
             elif a in connectors or b in connectors:
                 wires += self._expand_connector(a, b, connectors)
@@ -271,12 +292,16 @@ class System:
             del nodes[key]  # composite junctions nothing is connected to
         for n in nodes.values():
             if len(n.motion) > 1:
-                raise InputError(", ".join(f"{b}.{f}" for b, f in n.motion),
-                                 "two motion sources prescribe the motion of one node; keep one")
+                raise InputError(
+                    ", ".join(f"{b}.{f}" for b, f in n.motion),
+                    "two motion sources prescribe the motion of one node; keep one",
+                )
             if not n.motion and not n.bodies:
-                raise InputError(", ".join(sorted(n.points)),
-                                 "these flanges meet at a node with no inertia and no motion source: connect an "
-                                 "Inertia (or give a component its inertia there) or hold it with Fixed/MotionTarget")
+                raise InputError(
+                    ", ".join(sorted(n.points)),
+                    "these flanges meet at a node with no inertia and no motion source: connect an "
+                    "Inertia (or give a component its inertia there) or hold it with Fixed/MotionTarget",
+                )
 
         # ---------------------------------------------------------- symbols and equations
         t = ca.MX.sym("t")
@@ -321,8 +346,10 @@ class System:
                     continue
                 node_name[key] = body.name
                 pair = []
-                for q, unit, scale, doc in ((f"{body.name}.angle", "rad", body.angle_scale, "rotation angle"),
-                                            (f"{body.name}.speed", "rad/s", body.speed_scale, "angular speed")):
+                for q, unit, scale, doc in (
+                    (f"{body.name}.angle", "rad", body.angle_scale, "rotation angle"),
+                    (f"{body.name}.speed", "rad/s", body.speed_scale, "angular speed"),
+                ):
                     sym = ca.MX.sym(q)
                     x_syms.append(sym)
                     x_sig.append(Signal(q, unit, doc))
@@ -345,7 +372,9 @@ class System:
                 x_owner.append(bname)
                 if isinstance(v.start, str):
                     if v.start not in {prm.name for prm in d.parameters}:
-                        raise unknown_name("parameter", f"{bname}.{v.start}", (f"{bname}.{prm.name}" for prm in d.parameters))
+                        raise unknown_name(
+                            "parameter", f"{bname}.{v.start}", (f"{bname}.{prm.name}" for prm in d.parameters)
+                        )
                     start_params.append((len(x_start), f"{bname}.{v.start}"))
                     x_start.append(b.value(v.start))
                 else:
@@ -369,8 +398,10 @@ class System:
                 bu[iname] = graph.symbol(f"{bname}.{iname}")
             fl = {}
             for f in d.flanges:
-                fl[f] = FlangeSymbols(*(graph.symbol(f"{bname}.{f}.{k}") for k in FLANGE_QUANTITIES),
-                                      prescribed=bool(nodes[point_node[f"{bname}.{f}"]].motion))
+                fl[f] = FlangeSymbols(
+                    *(graph.symbol(f"{bname}.{f}.{k}") for k in FLANGE_QUANTITIES),
+                    prescribed=bool(nodes[point_node[f"{bname}.{f}"]].motion),
+                )
             eq = b.equations(Symbols(bname, t, bx, bz, bp, bu, fl))
             if not isinstance(eq, Equations):
                 raise TypeError(f"{b!r}.equations must return Equations, got {type(eq).__name__}")
@@ -392,7 +423,9 @@ class System:
                     clamp_outputs.append(f"{bname}.{oname}")
 
         if len(alg) != len(z_syms):
-            raise InputError("system", f"{len(z_syms)} algebraic variables but {len(alg)} algebraic residuals; they must match")
+            raise InputError(
+                "system", f"{len(z_syms)} algebraic variables but {len(alg)} algebraic residuals; they must match"
+            )
 
         # ---------------------------------------------------------- node equations
         x_pos = {s.name: i for i, s in enumerate(x_sig)}
@@ -404,8 +437,10 @@ class System:
                 if f in eqs[bname].inertia:
                     J = J + eqs[bname].inertia[f]
             blocks_here = list(dict.fromkeys(bname for bname, _ in n.members))
-            received = {bname: [eqs[bname].torque[f] for bb, f in n.members if bb == bname and f in eqs[bname].torque]
-                        for bname in blocks_here}
+            received = {
+                bname: [eqs[bname].torque[f] for bb, f in n.members if bb == bname and f in eqs[bname].torque]
+                for bname in blocks_here
+            }
             if n.motion:
                 mb, mf = n.motion[0]
                 angle, speed, accel = eqs[mb].motion[mf]
@@ -423,14 +458,19 @@ class System:
                 self.bodies.append(BodyInfo(name, J, tuple(sorted(n.points)), tuple(tags)))
             for bname in blocks_here:
                 others = [tq for other in blocks_here if other != bname for tq in received[other]]
-                values = {"angle": angle, "speed": speed, "accel": accel, "inertia": J,
-                          "torque_others": -_sum(others) if others else zero}
+                values = {
+                    "angle": angle,
+                    "speed": speed,
+                    "accel": accel,
+                    "inertia": J,
+                    "torque_others": -_sum(others) if others else zero,
+                }
                 for bb, f in n.members:
                     if bb == bname:
                         for k in FLANGE_QUANTITIES:
                             graph.define(f"{bname}.{f}.{k}", values[k])
             # bodies that do not name the node: their angle, speed and acceleration under their own names
-            for bname, body in n.bodies:
+            for _, body in n.bodies:
                 if node_name.get(key) != body.name:
                     for k, unit, v in (("angle", "rad", angle), ("speed", "rad/s", speed), ("accel", "rad/s^2", accel)):
                         new_output(f"{body.name}.{k}", v, unit)
@@ -442,24 +482,48 @@ class System:
             sinks[q] = port
         source_units = {q: s.unit for q, s in out_sig.items()} | {q: p.unit for q, p in alias_ports.items()}
         src_of: dict[str, list[str]] = {q: [] for q in sinks}
+        exported_outputs = set(alias_outputs)
         for a, b in wires:
+            if a not in source_units and a in sinks and b in source_units:
+                raise InputError(
+                    f"{a} -> {b}", f"'{a}' is an input and '{b}' a signal; connect signal -> input: ({b!r}, {a!r})"
+                )
             if a not in source_units:
                 raise unknown_name("signal", a, source_units)
+            if b not in sinks and b in source_units:
+                raise InputError(f"{a} -> {b}", f"'{b}' is an output, not an input; connect a signal to an input")
             if b not in sinks:
                 raise unknown_name("input", b, sinks)
+            if b in exported_outputs and (a, b) not in self._composite_wires:
+                raise InputError(
+                    f"{a} -> {b}",
+                    f"'{b}' is an output of composite '{b.rsplit('.', 1)[0]}'; only its members drive it (its connections())",
+                )
             ua, ub = source_units[a], sinks[b].unit
             if dimension(ua) != dimension(ub):
                 raise InputError(f"{a} -> {b}", f"unit mismatch: '{a}' is in {ua}, '{b}' expects {ub}")
             src_of[b].append(a)
-        flange_quantities = {f"{q}.{k}": k for q, bf in flange_points.items() if bf is not None for k in FLANGE_QUANTITIES}
+        flange_quantities = {
+            f"{q}.{k}": k for q, bf in flange_points.items() if bf is not None for k in FLANGE_QUANTITIES
+        }
+        self._signal_sources = {q: tuple(v) for q, v in src_of.items()}
+        self._alias_names = set(alias_ports)
         frozen = list(dict.fromkeys(freeze))
         for q in frozen:
             if q not in sinks and q not in flange_quantities:
-                raise unknown_name("input or flange quantity", q, list(sinks) + [f for f in flange_quantities if f.endswith(".angle")])
+                raise unknown_name(
+                    "input or flange quantity", q, list(sinks) + [f for f in flange_quantities if f.endswith(".angle")]
+                )
         external = list(external)
         for e in external:
             if e not in sinks:
                 raise unknown_name("input", e, sinks)
+            if src_of[e] and e not in frozen:
+                raise InputError(
+                    e,
+                    f"declared external but connected to {', '.join(src_of[e])}; drop the connection, "
+                    "or freeze the input (freeze=[...]) to cut it from its source",
+                )
         u_syms: list[ca.MX] = []
         u_sig: list[Signal] = []
         u_default: list[float] = []
@@ -480,12 +544,27 @@ class System:
                 u_sig.append(Signal(q, port.unit, port.doc))
                 u_default.append(port.default)
                 graph.define(q, sym)
+            elif q in exported_outputs:
+                raise InputError(
+                    q,
+                    f"output of composite '{q.rsplit('.', 1)[0]}' has no source; wire a member's output to it "
+                    "in the composite's connections()",
+                )
             else:
                 missing.append(q)
         if missing:
-            raise InputError(missing[0], f"{len(missing)} input(s) not connected: {', '.join(missing)}; connect them or "
-                                         "declare them external (System(..., external=[...]) or an Input block)")
-        quantity_units = {"angle": "rad", "speed": "rad/s", "accel": "rad/s^2", "inertia": "kg m^2", "torque_others": "N m"}
+            raise InputError(
+                missing[0],
+                f"{len(missing)} input(s) not connected: {', '.join(missing)}; connect them or "
+                "declare them external (System(..., external=[...]) or an Input block)",
+            )
+        quantity_units = {
+            "angle": "rad",
+            "speed": "rad/s",
+            "accel": "rad/s^2",
+            "inertia": "kg m^2",
+            "torque_others": "N m",
+        }
         for q in frozen:
             unit = sinks[q].unit if q in sinks else quantity_units[flange_quantities[q]]
             sym = ca.MX.sym(q)
@@ -503,8 +582,9 @@ class System:
         self.z = _vcat(z_syms)
         self.u = _vcat(u_syms)
         y_names = list(outputs)
-        ode_expr, alg_expr, y_expr, body_J = finish([[ode[s.name] for s in x_sig], alg, [outputs[n] for n in y_names],
-                                                     [bi.inertia for bi in self.bodies]])
+        ode_expr, alg_expr, y_expr, body_J = finish(
+            [[ode[s.name] for s in x_sig], alg, [outputs[n] for n in y_names], [bi.inertia for bi in self.bodies]]
+        )
         # ---------------------------------------------------------- derived parameters
         self.derived: dict[str, tuple[str, ...]] = {}
         self._derived_expr: dict[str, ca.MX] = {}
@@ -534,6 +614,7 @@ class System:
         self.x_signals, self.z_signals, self.u_signals = x_sig, z_sig, u_sig
         self.y_signals = [out_sig[n] for n in y_names]
         self.alg_names = alg_names
+        self._check_structure(z_sig)
         self.clamp_outputs = clamp_outputs
         self.p_signals = [Signal(q, prm.unit, prm.doc) for q, prm, _, _ in p_free]
         self._p_decl = {q: prm for q, prm, _, _ in p_free}
@@ -550,30 +631,78 @@ class System:
         self.u_default = np.array(u_default, dtype=float)
         self.digital_blocks = [n for n, b in self.blocks.items() if b.digital]
         self.elastic_elements = [
-            ElasticInfo(bname, f"{bname}.{el.state}", f"{bname}.{el.force}", el.kind,
-                        tuple(f"{bname}.{f}.angle" for f in el.angle_flanges),
-                        None if el.phase_parameter is None else f"{bname}.{el.phase_parameter}")
-            for bname, d in decls.items() for el in d.block.elastic()]
-        self.storages = [StorageInfo(bname, st.kind, None if st.energy is None else f"{bname}.{st.energy}",
-                                     tuple(f"{bname}.{c}" for c in st.currents),
-                                     tuple(f"{bname}.{fl}" for fl in st.fluxes), float(st.factor))
-                         for bname, d in decls.items() for st in d.block.storages()]
-        self.flange_nodes = {q: node_name.get(point_node[q], point_node[q]) for q in flange_points if point_node[q] in nodes}
+            ElasticInfo(
+                bname,
+                f"{bname}.{el.state}",
+                f"{bname}.{el.force}",
+                el.kind,
+                tuple(f"{bname}.{f}.angle" for f in el.angle_flanges),
+                None if el.phase_parameter is None else f"{bname}.{el.phase_parameter}",
+            )
+            for bname, d in decls.items()
+            for el in d.block.elastic()
+        ]
+        self.storages = [
+            StorageInfo(
+                bname,
+                st.kind,
+                None if st.energy is None else f"{bname}.{st.energy}",
+                tuple(f"{bname}.{c}" for c in st.currents),
+                tuple(f"{bname}.{fl}" for fl in st.fluxes),
+                float(st.factor),
+            )
+            for bname, d in decls.items()
+            for st in d.block.storages()
+        ]
+        self.flange_nodes = {
+            q: node_name.get(point_node[q], point_node[q]) for q in flange_points if point_node[q] in nodes
+        }
         """Flange → name of its node (the body's name, or for a moved node its first flange's)."""
         self._flange_expr = {q: graph.resolved[q] for q in flange_quantities if q in graph.resolved}
         self._derived_subst = (d_syms, d_exprs) if derived else None
 
     # ---------------------------------------------------------------- helpers of the build
+    def _check_structure(self, z_sig) -> None:
+        """The algebraic equations must determine the algebraic variables (structural rank of dg/dz)."""
+        nz = self.z.numel()
+        if not nz:
+            return
+        sp = ca.jacobian_sparsity(self.alg, self.z)
+        rank = ca.sprank(sp)
+        if rank == nz:
+            return
+        rows, cols = sp.get_triplet()
+        no_var = [n for i, n in enumerate(self.alg_names) if i not in set(rows)]
+        no_eq = [zs.name for j, zs in enumerate(z_sig) if j not in set(cols)]
+        detail = "; ".join(
+            part
+            for part in (
+                f"equations in no algebraic variable: {', '.join(no_var)}" if no_var else "",
+                f"algebraic variables in no equation: {', '.join(no_eq)}" if no_eq else "",
+            )
+            if part
+        )
+        raise InputError(
+            "system",
+            f"the algebraic equations do not determine the algebraic variables (structural rank {rank} of {nz})"
+            + (f": {detail}" if detail else "")
+            + "; a constraint between members that are all held or prescribed has no force left to find",
+        )
+
     def _flatten(self, items, connections, junctions, alias_ports, alias_outputs, composite_connectors):
         for item in items:
             if isinstance(item, Composite):
                 if item.name in self.composites or item.name in self.blocks:
-                    raise InputError("blocks", f"two blocks or composites are named '{item.name}'; names must be unique")
+                    raise InputError(
+                        "blocks", f"two blocks or composites are named '{item.name}'; names must be unique"
+                    )
                 self.composites[item.name] = item
                 members = list(item.members())
                 for m in members:
                     if not m.name.startswith(item.name + "."):
-                        raise InputError(m.name, f"a member of composite '{item.name}' must be named '{item.name}.<local>'")
+                        raise InputError(
+                            m.name, f"a member of composite '{item.name}' must be named '{item.name}.<local>'"
+                        )
                 for f in item.flanges():
                     junctions[f"{item.name}.{f.name}"] = f
                 for p in item.inputs():
@@ -585,7 +714,9 @@ class System:
                 for c in item.connectors():
                     composite_connectors[f"{item.name}.{c.name}"] = (item.name, c)
                 self._flatten(members, connections, junctions, alias_ports, alias_outputs, composite_connectors)
-                connections += [tuple(c) for c in item.connections()]
+                inside = [tuple(c) for c in item.connections()]
+                self._composite_wires.update(inside)
+                connections += inside
             elif isinstance(item, Block):
                 if item.name in self.blocks or item.name in self.composites:
                     raise InputError("blocks", f"two blocks are named '{item.name}'; block names must be unique")
@@ -606,44 +737,66 @@ class System:
         states, alg = list(b.states()), list(b.algebraics())
         unique("state or algebraic variable", states + alg)
         flanges = unique("flange", b.flanges())
-        return _Decl(b, states, alg, list(unique("parameter", b.parameters()).values()), unique("input", b.inputs()),
-                     unique("output", b.outputs()), flanges, [f for f, fl in flanges.items() if getattr(fl, "motion", False)],
-                     unique("connector", b.connectors()))
+        return _Decl(
+            b,
+            states,
+            alg,
+            list(unique("parameter", b.parameters()).values()),
+            unique("input", b.inputs()),
+            unique("output", b.outputs()),
+            flanges,
+            [f for f, fl in flanges.items() if getattr(fl, "motion", False)],
+            unique("connector", b.connectors()),
+        )
 
     @staticmethod
     def _check_equations(bname: str, d: _Decl, eq: Equations) -> None:
         names = {v.name for v in d.states}
         missing, extra = names - set(eq.ode), set(eq.ode) - names
         if missing or extra:
-            raise InputError(bname, f"ode must give exactly the states {sorted(names)}; missing {sorted(missing)}, extra {sorted(extra)}")
+            raise InputError(
+                bname,
+                f"ode must give exactly the states {sorted(names)}; missing {sorted(missing)}, extra {sorted(extra)}",
+            )
         if set(eq.out) != set(d.outputs):
             raise InputError(bname, f"outputs must be exactly {sorted(d.outputs)}, got {sorted(eq.out)}")
-        for kind, keys in (("torque", eq.torque), ("inertia", eq.inertia), ("motion", eq.motion)):
+        for keys in (eq.torque, eq.inertia, eq.motion):
             bad = set(keys) - set(d.flanges)
             if bad:
                 raise unknown_name("flange", f"{bname}.{sorted(bad)[0]}", (f"{bname}.{f}" for f in d.flanges))
         if set(eq.motion) != set(d.motion):
-            raise InputError(bname, f"motion must be given for exactly the motion flanges {d.motion}, got {sorted(eq.motion)}")
+            raise InputError(
+                bname, f"motion must be given for exactly the motion flanges {d.motion}, got {sorted(eq.motion)}"
+            )
         both = set(eq.torque) & set(eq.motion)
         if both:
-            raise InputError(f"{bname}.{sorted(both)[0]}", "a motion flange takes no torque: the motion source's "
-                                                          "reaction is an output of the block")
+            raise InputError(
+                f"{bname}.{sorted(both)[0]}",
+                "a motion flange takes no torque: the motion source's reaction is an output of the block",
+            )
         for v in d.outputs.values():
             if v.name in {s.name for s in d.states + d.algebraics}:
-                raise InputError(f"{bname}.{v.name}", "output has the name of a state or algebraic variable of the same block")
+                raise InputError(
+                    f"{bname}.{v.name}", "output has the name of a state or algebraic variable of the same block"
+                )
 
     @staticmethod
     def _expand_connector(a: str, b: str, connectors: dict) -> list[tuple[str, str]]:
         for e in (a, b):
             if e not in connectors:
-                raise InputError(f"{a} -> {b}", f"'{e}' is not an electrical connector; a connector connects only to "
-                                                f"a connector (connectors: {', '.join(sorted(connectors))})")
+                raise InputError(
+                    f"{a} -> {b}",
+                    f"'{e}' is not an electrical connector; a connector connects only to "
+                    f"a connector (connectors: {', '.join(sorted(connectors))})",
+                )
         (ba, ca_), (bb, cb) = connectors[a], connectors[b]
         if ca_.kind != cb.kind:
             raise InputError(f"{a} -> {b}", f"connector kinds differ: '{a}' is {ca_.kind}, '{b}' is {cb.kind}")
         if ca_.imposes == cb.imposes:
-            raise InputError(f"{a} -> {b}", f"both connectors impose the {ca_.imposes}; one side imposes the voltage, "
-                                            "the other the current")
+            raise InputError(
+                f"{a} -> {b}",
+                f"both connectors impose the {ca_.imposes}; one side imposes the voltage, the other the current",
+            )
         if len(ca_.voltage) != len(cb.voltage) or len(ca_.current) != len(cb.current):
             raise InputError(f"{a} -> {b}", "connectors have different numbers of voltage or current ports")
         v_side, c_side = ((ba, ca_), (bb, cb)) if ca_.imposes == "voltage" else ((bb, cb), (ba, ca_))
@@ -693,6 +846,38 @@ class System:
         except KeyError:
             raise unknown_name("derived parameter", name, self._derived_expr) from None
 
+    def signal_sources(self, sink: str) -> list[str]:
+        """The block outputs (or node quantities) that drive input ``sink``, traced through composite ports."""
+        if sink not in self._signal_sources:
+            raise unknown_name("input", sink, self._signal_sources)
+        out: list[str] = []
+        for src in self._signal_sources[sink]:
+            out += self.signal_sources(src) if src in self._alias_names else [src]
+        return out
+
+    def derived_values(self, p: np.ndarray) -> dict[str, float]:
+        """The derived parameters' values at the free parameters ``p``, each checked against its declared range.
+
+        Raises
+        ------
+        InputError
+            Naming the derived parameter, its value and the parameters it is derived from.
+        """
+        if not self._derived_expr:
+            return {}
+        names = list(self._derived_expr)
+        fn = self.cached(
+            ("derived_values",), lambda: ca.Function("derived", [self.p], [ca.vertcat(*self._derived_expr.values())])
+        )
+        values = np.asarray(fn(p), dtype=float).ravel()
+        out = {}
+        for q, v in zip(names, values):
+            try:
+                out[q] = self._p_all[q].check(q, v)
+            except InputError as err:
+                raise InputError(q, f"derived from {', '.join(self.derived[q])}: {err.message}") from None
+        return out
+
     def flange_expression(self, name: str) -> ca.MX:
         """A flange quantity (``"<block>.<flange>.angle"``, ``.speed``, ``.accel``, ``.inertia``,
         ``.torque_others``) as an expression of ``(t, x, z, p, u)`` (scaled x, z)."""
@@ -725,15 +910,22 @@ class System:
         index = {n: i for i, n in enumerate(self.p_names)}
         for name, value in (overrides or {}).items():
             if name in self.derived:
-                raise InputError(name, f"is derived from {', '.join(self.derived[name])} at run time; override those, "
-                                       "or build the system without deriving it")
+                raise InputError(
+                    name,
+                    f"is derived from {', '.join(self.derived[name])} at run time; override those, "
+                    "or build the system without deriving it",
+                )
             if name not in index:
                 raise unknown_name("parameter", name, index)
             decl = self._p_decl[name]
             if decl.build_time:
-                raise InputError(name, "is a build-time constant (it shaped the system when it was built); rebuild the "
-                                       "system with the new value instead of overriding it at run time")
+                raise InputError(
+                    name,
+                    "is a build-time constant (it shaped the system when it was built); rebuild the "
+                    "system with the new value instead of overriding it at run time",
+                )
             p[index[name]] = decl.check(name, value)
+        self.derived_values(p)  # a derived value outside its range is an error here, before any run
         return p
 
     def start_state(self, overrides: Mapping[str, float] | None = None, p: np.ndarray | None = None) -> np.ndarray:
@@ -741,14 +933,31 @@ class System:
         x = self._x_start.copy()
         if p is not None:
             index = {n: i for i, n in enumerate(self.p_names)}
+            derived = self.derived_values(p) if any(q in self.derived for _, q in self._start_params) else {}
             for i, q in self._start_params:
                 if q in index:
                     x[i] = float(p[index[q]])
+                elif q in derived:
+                    x[i] = derived[q]
         index = {n: i for i, n in enumerate(self.x_names)}
-        for name, value in (overrides or {}).items():
+        if overrides is None:
+            overrides = {}
+        if not isinstance(overrides, Mapping):
+            raise InputError(
+                "x0",
+                f"expected a mapping {{state name: start value}}, got {type(overrides).__name__}; states are: "
+                + ", ".join(self.x_names[:20])
+                + (" ..." if len(self.x_names) > 20 else ""),
+            )
+        for name, value in overrides.items():
             if name not in index:
                 raise unknown_name("state", name, index)
-            v = float(value)
+            try:
+                v = float(value)
+            except (TypeError, ValueError):
+                raise InputError(
+                    name, f"start value must be a number in {self.x_signals[index[name]].unit}, got {value!r}"
+                ) from None
             if not np.isfinite(v):
                 raise InputError(name, f"start value must be finite, got {value!r}")
             x[index[name]] = v
@@ -765,33 +974,59 @@ class System:
         try:
             return names.index(name)
         except ValueError:
-            raise unknown_name({"x": "state", "z": "algebraic variable", "p": "parameter", "u": "input", "y": "signal"}[kind],
-                               name, names) from None
+            raise unknown_name(
+                {"x": "state", "z": "algebraic variable", "p": "parameter", "u": "input", "y": "signal"}[kind],
+                name,
+                names,
+            ) from None
 
     # ================================================================ variants and cache
-    def variant(self, *, add: Sequence[Block | Composite] = (), connect: Iterable[tuple[str, str]] = (),
-                disconnect: Iterable[tuple[str, str]] = (), external: Iterable[str] = (), freeze: Iterable[str] = (),
-                derived: Mapping[str, Callable] | None = None, name: str | None = None) -> "System":
+    def variant(
+        self,
+        *,
+        add: Sequence[Block | Composite] = (),
+        connect: Iterable[tuple[str, str]] = (),
+        disconnect: Iterable[tuple[str, str]] = (),
+        external: Iterable[str] = (),
+        freeze: Iterable[str] = (),
+        derived: Mapping[str, Callable] | None = None,
+        name: str | None = None,
+    ) -> System:
         """A new system from this one's description with blocks added, connections changed or quantities frozen.
 
         ``disconnect`` names connections given to this system (not those
         inside composites); each must exist.
         """
         spec = self._spec
-        drop = [tuple(c) for c in disconnect]
-        for c in drop:
-            if c not in spec["connections"]:
-                raise InputError(f"{c[0]} -> {c[1]}", "is not a connection of the system; nothing to disconnect")
+        drop = set()
+        for c in disconnect:
+            a, b = c
+            if (a, b) in spec["connections"]:
+                drop.add((a, b))
+            elif (b, a) in spec["connections"]:  # a connection has no direction for flanges and power ports
+                drop.add((b, a))
+            else:
+                raise InputError(f"{a} -> {b}", "is not a connection of the system; nothing to disconnect")
         conns = [c for c in spec["connections"] if c not in drop] + [tuple(c) for c in connect]
         d = dict(spec["derived"]) | dict(derived or {})
-        return System(spec["blocks"] + list(add), conns, external=spec["external"] + list(external),
-                      derived=d, freeze=spec["freeze"] + list(freeze), name=name or self.name)
+        return System(
+            spec["blocks"] + list(add),
+            conns,
+            external=spec["external"] + list(external),
+            derived=d,
+            freeze=spec["freeze"] + list(freeze),
+            name=name or self.name,
+        )
 
     def cached(self, key, factory: Callable):
         """The object cached under ``key`` (built by ``factory()`` on first use): integrators, compiled runs, variants."""
         if key not in self._cache:
             self._cache[key] = factory()
         return self._cache[key]
+
+    def cached_keys(self) -> list:
+        """The keys of what :meth:`cached` holds (what has been built for this system so far)."""
+        return list(self._cache)
 
     # ================================================================ CasADi functions
     @property
@@ -806,14 +1041,26 @@ class System:
     @property
     def output_function(self) -> ca.Function:
         """``y = h(t, x_scaled, z_scaled, p, u)``."""
-        return self.cached("output_function", lambda: ca.Function(
-            "outputs", [self.t, self.x, self.z, self.p, self.u], [self.y], ["t", "x", "z", "p", "u"], ["y"]))
+        return self.cached(
+            "output_function",
+            lambda: ca.Function(
+                "outputs", [self.t, self.x, self.z, self.p, self.u], [self.y], ["t", "x", "z", "p", "u"], ["y"]
+            ),
+        )
 
     @property
     def residual_function(self) -> ca.Function:
         """``(dx_scaled/dt, g) = (f, g)(t, x_scaled, z_scaled, p, u)``."""
-        return self.cached("residual_function", lambda: ca.Function(
-            "dae", [self.t, self.x, self.z, self.p, self.u], [self.ode, self.alg], ["t", "x", "z", "p", "u"], ["ode", "alg"]))
+        return self.cached(
+            "residual_function",
+            lambda: ca.Function(
+                "dae",
+                [self.t, self.x, self.z, self.p, self.u],
+                [self.ode, self.alg],
+                ["t", "x", "z", "p", "u"],
+                ["ode", "alg"],
+            ),
+        )
 
     @property
     def ode_dae(self) -> dict:
@@ -834,8 +1081,11 @@ class System:
             return self.dae
         Jz = ca.jacobian(self.alg, self.z)
         if ca.depends_on(Jz, self.z):
-            raise InputError("solver", "the algebraic equations are nonlinear in z, so they cannot be eliminated for an "
-                                       "ODE solver; use solver='idas'")
+            raise InputError(
+                "solver",
+                "the algebraic equations are nonlinear in z, so they cannot be eliminated for an "
+                "ODE solver; use solver='idas'",
+            )
         g0 = ca.substitute(self.alg, self.z, ca.DM.zeros(self.z.shape))
         z_expr = -ca.solve(Jz, g0)
         ode = ca.substitute(self.ode, self.z, z_expr)
@@ -855,8 +1105,10 @@ class System:
         return np.asarray(self.cached("consistent_z", solver)(guess, arg)).ravel()
 
     def __repr__(self):
-        return (f"System({self.name!r}: {len(self.blocks)} blocks, nx={self.x.numel()}, nz={self.z.numel()}, "
-                f"np={self.p.numel()}, nu={self.u.numel()}, ny={self.y.numel()})")
+        return (
+            f"System({self.name!r}: {len(self.blocks)} blocks, nx={self.x.numel()}, nz={self.z.numel()}, "
+            f"np={self.p.numel()}, nu={self.u.numel()}, ny={self.y.numel()})"
+        )
 
 
 class _Lookup(Mapping):
@@ -920,8 +1172,10 @@ class _Graph:
         undefined = [n for n in self.symbols if n not in self.definitions]
         if undefined:
             raise InputError(undefined[0], "nothing defines this signal (internal)")
-        deps = {n: sorted({by_sym[v.name()] for v in ca.symvar(e) if v.name() in by_sym}) if isinstance(e, ca.MX) else []
-                for n, e in self.definitions.items()}
+        deps = {
+            n: sorted({by_sym[v.name()] for v in ca.symvar(e) if v.name() in by_sym}) if isinstance(e, ca.MX) else []
+            for n, e in self.definitions.items()
+        }
         resolved: dict[str, ca.MX] = {}
         for n in _topological(deps):
             e, d = self.definitions[n], deps[n]
@@ -960,9 +1214,12 @@ def _topological(deps: dict[str, list[str]]) -> list[str]:
     if len(order) < len(deps):
         left = {n for n in deps if indeg[n] > 0}
         cycle = _find_cycle({n: [d for d in deps[n] if d in left] for n in left})
-        raise InputError("connections", f"algebraic loop through {cycle}: each depends on the next without passing a "
-                                        "state or an algebraic variable; break it with a state (a filter, a delay) or "
-                                        "an algebraic variable")
+        raise InputError(
+            "connections",
+            f"algebraic loop through {cycle}: each depends on the next without passing a "
+            "state or an algebraic variable; break it with a state (a filter, a delay) or "
+            "an algebraic variable",
+        )
     return order
 
 
@@ -975,4 +1232,4 @@ def _find_cycle(graph: dict[str, list[str]]) -> list[str]:
         seen[node] = len(path)
         path.append(node)
         node = sorted(graph[node])[0]
-    return path[seen[node]:] + [node]
+    return path[seen[node] :] + [node]

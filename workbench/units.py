@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 import re
-from functools import lru_cache
+from functools import cache
 
 from workbench.errors import InputError
 
@@ -56,19 +56,33 @@ def rad_to_deg(a_rad):
 BASE = ("kg", "m", "s", "A", "K", "rad")
 """The base dimensions a unit is reduced to (SI, with the radian kept apart)."""
 
+DIMENSIONLESS = ("1", "-")
+"""Spellings of a dimensionless unit: alone, or ``1`` as the numerator of ``1/...``."""
+
 _SYMBOLS: dict[str, tuple[int, ...]] = {
-    "1": (0, 0, 0, 0, 0, 0), "-": (0, 0, 0, 0, 0, 0),
-    "kg": (1, 0, 0, 0, 0, 0), "m": (0, 1, 0, 0, 0, 0), "s": (0, 0, 1, 0, 0, 0), "A": (0, 0, 0, 1, 0, 0),
-    "K": (0, 0, 0, 0, 1, 0), "rad": (0, 0, 0, 0, 0, 1),
+    "kg": (1, 0, 0, 0, 0, 0),
+    "m": (0, 1, 0, 0, 0, 0),
+    "s": (0, 0, 1, 0, 0, 0),
+    "A": (0, 0, 0, 1, 0, 0),
+    "K": (0, 0, 0, 0, 1, 0),
+    "rad": (0, 0, 0, 0, 0, 1),
     "Hz": (0, 0, -1, 0, 0, 0),
-    "N": (1, 1, -2, 0, 0, 0), "J": (1, 2, -2, 0, 0, 0), "W": (1, 2, -3, 0, 0, 0), "Pa": (1, -1, -2, 0, 0, 0),
-    "C": (0, 0, 1, 1, 0, 0), "V": (1, 2, -3, -1, 0, 0), "Ohm": (1, 2, -3, -2, 0, 0),
-    "F": (-1, -2, 4, 2, 0, 0), "H": (1, 2, -2, -2, 0, 0), "Wb": (1, 2, -2, -1, 0, 0), "T": (1, 0, -2, -1, 0, 0),
+    "N": (1, 1, -2, 0, 0, 0),
+    "J": (1, 2, -2, 0, 0, 0),
+    "W": (1, 2, -3, 0, 0, 0),
+    "Pa": (1, -1, -2, 0, 0, 0),
+    "C": (0, 0, 1, 1, 0, 0),
+    "V": (1, 2, -3, -1, 0, 0),
+    "Ohm": (1, 2, -3, -2, 0, 0),
+    "F": (-1, -2, 4, 2, 0, 0),
+    "H": (1, 2, -2, -2, 0, 0),
+    "Wb": (1, 2, -2, -1, 0, 0),
+    "T": (1, 0, -2, -1, 0, 0),
 }
 _TOKEN = re.compile(r"\s*(\(|\)|/|\^-?\d+|[A-Za-z]+|1|-|²|³)")
 
 
-@lru_cache(maxsize=None)
+@cache
 def dimension(unit: str) -> tuple[int, ...]:
     """Exponents of (kg, m, s, A, K, rad) of a unit string.
 
@@ -84,7 +98,9 @@ def dimension(unit: str) -> tuple[int, ...]:
     while pos < len(text):
         m = _TOKEN.match(text, pos)
         if not m:
-            raise InputError("unit", f"cannot read unit '{unit}' at '{text[pos:]}'; write SI symbols with spaces, / and ^n")
+            raise InputError(
+                "unit", f"cannot read unit '{unit}' at '{text[pos:]}'; write SI symbols with spaces, / and ^n"
+            )
         tokens.append(m.group(1))
         pos = m.end()
         while pos < len(text) and text[pos] == " ":
@@ -98,9 +114,12 @@ def dimension(unit: str) -> tuple[int, ...]:
 def _product(tokens, i, unit):
     """A product of factors, optionally followed by ``/`` and a denominator product."""
     total = [0] * len(BASE)
-    sign = 1
+    sign, start = 1, i
     while i < len(tokens) and tokens[i] != ")":
         tok = tokens[i]
+        if tok in DIMENSIONLESS and i == start and (i + 1 == len(tokens) or tokens[i + 1] in ("/", ")")):
+            i += 1  # "1", "1/s", "(1)": a dimensionless numerator standing alone
+            continue
         if tok == "/":
             if sign < 0:
                 raise InputError("unit", f"unit '{unit}' has two '/'; parenthesise the denominator, e.g. 'V/(A s)'")
@@ -113,8 +132,16 @@ def _product(tokens, i, unit):
             i += 1
         elif tok in _SYMBOLS:
             inner, i = _SYMBOLS[tok], i + 1
+        elif tok in DIMENSIONLESS:
+            raise InputError(
+                "unit",
+                f"cannot read unit '{unit}': '{tok}' means dimensionless only alone or as '1/...'; "
+                "write negative powers as ^-n, e.g. 's^-1'",
+            )
         else:
-            raise InputError("unit", f"unknown unit symbol '{tok}' in '{unit}'; known symbols are: {', '.join(_SYMBOLS)}")
+            raise InputError(
+                "unit", f"unknown unit symbol '{tok}' in '{unit}'; known symbols are: {', '.join(_SYMBOLS)}"
+            )
         power = 1
         if i < len(tokens) and (tokens[i].startswith("^") or tokens[i] in "²³"):
             power = {"²": 2, "³": 3}.get(tokens[i]) or int(tokens[i][1:])

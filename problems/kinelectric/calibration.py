@@ -28,16 +28,15 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from workbench.errors import InputError
-from workbench.maps.mesh_stiffness import ISO_LOAD_EXPONENT
 from linearize import linearize, snapshot
 from linearize.calibration import CalibrationResult, fit_frequencies
-
 from problems.kinelectric.parameters import GEAR_MODE_WHEELS as WHEELS
 from problems.kinelectric.parameters import KinelectricDrive
 from problems.kinelectric.reduced_model import CarrierHeldRotationalModel
 from problems.kinelectric.startup import StartupProblem
 from problems.kinelectric.stiffness import check_keying, full_load_shape, gear_pairs, load_factor, stiffness_tables
+from workbench.errors import InputError
+from workbench.maps.mesh_stiffness import ISO_LOAD_EXPONENT
 
 PAPER_F0 = {0.2: 468.0, 2.0: 559.0}
 """Paper Sec. 5: linearised eigenfrequency (Hz) at t (s)."""
@@ -75,9 +74,18 @@ class StiffnessPoint:
 
 def stiffness_point(results, t: float, keying: str) -> StiffnessPoint:
     """The :class:`StiffnessPoint` of a run at time ``t`` (planet 1's meshes; in-phase planets)."""
-    at = lambda ch: float(results.at(ch, float(t)))
-    return StiffnessPoint(float(t), check_keying(keying), at("gear.sp1.load"), at("gear.rp1.load"),
-                          at("gear.sp1.mesh_phase"), at("gear.rp1.mesh_phase"))
+
+    def at(ch):
+        return float(results.at(ch, float(t)))
+
+    return StiffnessPoint(
+        float(t),
+        check_keying(keying),
+        at("gear.sp1.load"),
+        at("gear.rp1.load"),
+        at("gear.sp1.mesh_phase"),
+        at("gear.rp1.mesh_phase"),
+    )
 
 
 def reduced_model(drive: KinelectricDrive) -> CarrierHeldRotationalModel:
@@ -116,11 +124,15 @@ def point_stiffness(drive: KinelectricDrive, point: StiffnessPoint, scale, expon
     element evaluates). Works with floats and CasADi symbols.
     """
     if stiffness not in STIFFNESS_MODELS:
-        raise InputError("stiffness", f"unknown stiffness model '{stiffness}'; valid ones are: {', '.join(STIFFNESS_MODELS)}")
+        raise InputError(
+            "stiffness", f"unknown stiffness model '{stiffness}'; valid ones are: {', '.join(STIFFNESS_MODELS)}"
+        )
     pairs = gear_pairs(drive)
     tables = stiffness_tables(replace(drive, stiffness_load_exponent=ISO_LOAD_EXPONENT))
     out = []
-    for pair, table, load, phase in zip(pairs, tables, (point.load_sp, point.load_rp), (point.phase_sp, point.phase_rp)):
+    for pair, table, load, phase in zip(
+        pairs, tables, (point.load_sp, point.load_rp), (point.phase_sp, point.phase_rp)
+    ):
         g, dg = _law(drive.stiffness_loads, pair, load, exponent)
         k = scale * _phase_factor(table, pair, phase, stiffness) * g
         if point.keying == "own-load":
@@ -134,8 +146,16 @@ def model_frequency(drive: KinelectricDrive, point: StiffnessPoint, scale, expon
     return reduced_model(drive).frequency_Hz(*point_stiffness(drive, point, scale, exponent, stiffness))
 
 
-def fit_stiffness(drive: KinelectricDrive, points, targets_Hz, *, keying: str, stiffness: str = "mesh-average",
-                  fit_exponent: bool | None = None, fit_points=None) -> CalibrationResult:
+def fit_stiffness(
+    drive: KinelectricDrive,
+    points,
+    targets_Hz,
+    *,
+    keying: str,
+    stiffness: str = "mesh-average",
+    fit_exponent: bool | None = None,
+    fit_points=None,
+) -> CalibrationResult:
     """The calibration NLP at given operating points: fit ``scale`` (and ``exponent``) to the targets.
 
     ``fit_exponent`` defaults to True for a machine-torque keying and False
@@ -180,23 +200,34 @@ def run_for_snapshots(problem: StartupProblem, t_end: float, fs: float | None = 
 
 
 def linearize_at(system, results, t: float, stiffness: str = "mesh-average", **kw):
-    return linearize(system, snapshot(system, results, float(t)), stiffness=stiffness,
-                     n_average=N_AVERAGE, **kw)
+    return linearize(system, snapshot(system, results, float(t)), stiffness=stiffness, n_average=N_AVERAGE, **kw)
 
 
-def calibrate(keying: str = "im-torque", *, times=DEFAULT_TIMES, targets_Hz=None, stiffness: str = "mesh-average",
-              problem: StartupProblem | None = None, start: KinelectricDrive | None = None, iterations: int = 4,
-              tol_pct: float = 0.05, log=print) -> dict:
+def calibrate(
+    keying: str = "im-torque",
+    *,
+    times=DEFAULT_TIMES,
+    targets_Hz=None,
+    stiffness: str = "mesh-average",
+    problem: StartupProblem | None = None,
+    start: KinelectricDrive | None = None,
+    iterations: int = 4,
+    tol_pct: float = 0.05,
+    log=print,
+) -> dict:
     """Run → fit → rerun until the full linearisation meets the paper's f0 (within ``tol_pct``).
 
-    Returns ``{"drive", "fit" (the last CalibrationResult), "f0_Hz" (full linearisation, per time),
-    "history"}``. The values go into ``KinelectricDrive.CALIBRATIONS``.
+    Returns ``{"drive", "fit" (the last CalibrationResult), "f0_Hz" (full linearisation of ``drive``'s run,
+    per time), "converged", "history"}``. ``drive`` is always one whose run was linearised (``f0_Hz`` is its):
+    without convergence it is the last verified set, not an unverified final fit. Converged values go into
+    ``KinelectricDrive.CALIBRATIONS``.
     """
     times = [float(t) for t in times]
     targets = [paper_f0(t) for t in times] if targets_Hz is None else list(targets_Hz)
     drive = start or replace(KinelectricDrive(), stiffness_keying=keying)
     drive = replace(drive, stiffness_keying=keying)
     history = []
+    converged = False
     for it in range(iterations):
         pb = with_drive(drive, problem)
         res = run_for_snapshots(pb, max(times))
@@ -204,12 +235,29 @@ def calibrate(keying: str = "im-torque", *, times=DEFAULT_TIMES, targets_Hz=None
         f_full = [linearize_at(sysm, res, t, stiffness, outputs=[]).gear_mode(WHEELS).frequency_Hz for t in times]
         points = [stiffness_point(res, t, keying) for t in times]
         history.append({"scale": drive.stiffness_scale, "exponent": drive.stiffness_load_exponent, "f0_Hz": f_full})
-        log(f"[calibrate {keying}] iteration {it}: scale {drive.stiffness_scale:.6g}, exponent "
-            f"{drive.stiffness_load_exponent:.6g} -> f0 {', '.join(f'{f:.2f}' for f in f_full)} Hz")
+        log(
+            f"[calibrate {keying}] iteration {it}: scale {drive.stiffness_scale:.6g}, exponent "
+            f"{drive.stiffness_load_exponent:.6g} -> f0 {', '.join(f'{f:.2f}' for f in f_full)} Hz"
+        )
         fit = fit_stiffness(drive, points, targets, keying=keying, stiffness=stiffness)
         fitted = [i for i, b in enumerate(fit.fitted) if b]
         if it and max(abs(f_full[i] / targets[i] - 1) for i in fitted) * 100 <= tol_pct:
+            converged = True
             break
-        drive = replace(drive, stiffness_scale=fit.parameters["scale"],
-                        stiffness_load_exponent=fit.parameters.get("exponent", drive.stiffness_load_exponent))
-    return {"drive": drive, "fit": fit, "f0_Hz": f_full, "history": history, "times": times, "targets": targets}
+        if it == iterations - 1:
+            log(f"[calibrate {keying}] not converged within {iterations} iterations (tol {tol_pct:g} %)")
+            break
+        drive = replace(
+            drive,
+            stiffness_scale=fit.parameters["scale"],
+            stiffness_load_exponent=fit.parameters.get("exponent", drive.stiffness_load_exponent),
+        )
+    return {
+        "drive": drive,
+        "fit": fit,
+        "f0_Hz": f_full,
+        "converged": converged,
+        "history": history,
+        "times": times,
+        "targets": targets,
+    }

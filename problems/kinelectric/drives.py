@@ -23,16 +23,14 @@ import math
 from dataclasses import dataclass, field
 from functools import lru_cache
 
+from problems.kinelectric.machines import FLYWHEEL_IM, RING_PMSM
 from workbench.components.drives import InductionDrive, PmsmDrive
 from workbench.components.induction import InductionMachineParams
 from workbench.components.inverter import DcLink
-from workbench.control.references import SpeedRamp, TorqueReference
 from workbench.control.im_foc import InductionFocDesign
 from workbench.control.pmsm_control import PmsmCurrentControlDesign
-
+from workbench.control.references import SpeedRamp, TorqueReference
 from workbench.maps.pmsm import SyntheticPmsmParams, synthetic_pmsm_maps
-
-from problems.kinelectric.machines import FLYWHEEL_IM, RING_PMSM
 
 DC_VOLTAGE = 48.0
 """V, the KinelectricDrive's DC link (paper: a 48 V system)."""
@@ -71,11 +69,18 @@ def drive_blocks(scenario, settings: DriveSettings, speed_kp: float, speed_ki: f
     """
     Ts = 1.0 / settings.control_rate
     maps = pmsm_maps(settings)
-    pmsm_design = PmsmCurrentControlDesign.from_maps(maps, settings.pmsm_R_s, settings.pmsm_current_bandwidth,
-                                                     sample_time=Ts)
-    im_design = InductionFocDesign(machine=settings.im, current_bandwidth=settings.im_current_bandwidth,
-                                   speed_kp=speed_kp, speed_ki=speed_ki, torque_max=scenario.im_torque_max,
-                                   t_mag=settings.im_t_mag, sample_time=Ts)
+    pmsm_design = PmsmCurrentControlDesign.from_maps(
+        maps, settings.pmsm_R_s, settings.pmsm_current_bandwidth, sample_time=Ts
+    )
+    im_design = InductionFocDesign(
+        machine=settings.im,
+        current_bandwidth=settings.im_current_bandwidth,
+        speed_kp=speed_kp,
+        speed_ki=speed_ki,
+        torque_max=scenario.im_torque_max,
+        t_mag=settings.im_t_mag,
+        sample_time=Ts,
+    )
     blocks = [
         SpeedRamp("speed_ref", scenario.ramp_slope, scenario.target_speed),
         InductionDrive("im", settings.im, im_design, digital=True),
@@ -84,7 +89,9 @@ def drive_blocks(scenario, settings: DriveSettings, speed_kp: float, speed_ki: f
         DcLink("dc", U0=DC_VOLTAGE),
     ]
     connections = [
-        ("speed_ref.speed", "im.speed_ref"), ("pmsm_ref.torque", "pmsm.torque_ref"),
-        ("dc.dc", "im.dc"), ("dc.dc", "pmsm.dc"),
+        ("speed_ref.speed", "im.speed_ref"),
+        ("pmsm_ref.torque", "pmsm.torque_ref"),
+        ("dc.dc", "im.dc"),
+        ("dc.dc", "pmsm.dc"),
     ]
     return blocks, connections

@@ -17,15 +17,22 @@ from pathlib import Path
 
 import numpy as np
 
-from workbench.errors import InputError
-
 from problems.kinelectric.calibration import (
-    DEFAULT_TIMES, STIFFNESS_MODELS, WHEELS, fit_stiffness, linearize_at, paper_f0, reduced_model, run_for_snapshots,
-    stiffness_point, with_drive,
+    DEFAULT_TIMES,
+    STIFFNESS_MODELS,
+    WHEELS,
+    fit_stiffness,
+    linearize_at,
+    paper_f0,
+    reduced_model,
+    run_for_snapshots,
+    stiffness_point,
+    with_drive,
 )
 from problems.kinelectric.eigen_report import point_record, write_report
 from problems.kinelectric.parameters import KinelectricDrive
 from problems.kinelectric.startup import StartupProblem
+from workbench.errors import InputError
 
 REPORT_DIR = Path("reports") / "kinelectric-eigen"
 KEYINGS = ("both", "im-torque", "own-load")
@@ -42,9 +49,17 @@ def check_times(times, t_max: float, t_end: float | None):
     return sorted(set(times))
 
 
-def eigen_study(times=None, out_dir=None, *, keying: str = "both", stiffness: str = "mesh-average",
-                t_end: float | None = None, quiet: bool = True, problem: StartupProblem | None = None,
-                track_step: float = 0.1) -> list[Path]:
+def eigen_study(
+    times=None,
+    out_dir=None,
+    *,
+    keying: str = "both",
+    stiffness: str = "mesh-average",
+    t_end: float | None = None,
+    quiet: bool = True,
+    problem: StartupProblem | None = None,
+    track_step: float = 0.1,
+) -> list[Path]:
     """Run, linearise and write the eigenfrequency report (module docstring). Returns the files written.
 
     ``keying``: ``"im-torque"`` (calibrated paper-style set: the checked
@@ -56,12 +71,13 @@ def eigen_study(times=None, out_dir=None, *, keying: str = "both", stiffness: st
     if keying not in ("both", "im-torque", "own-load"):
         raise InputError("--keying", f"unknown keying '{keying}'; valid ones are: im-torque, own-load, both")
     if stiffness not in STIFFNESS_MODELS:
-        raise InputError("--stiffness", f"unknown stiffness model '{stiffness}'; valid ones are: {', '.join(STIFFNESS_MODELS)}")
+        raise InputError(
+            "--stiffness", f"unknown stiffness model '{stiffness}'; valid ones are: {', '.join(STIFFNESS_MODELS)}"
+        )
     keyings = ["im-torque", "own-load"] if keying == "both" else [keying]
     out = Path(out_dir) if out_dir else REPORT_DIR
     out.mkdir(parents=True, exist_ok=True)
     t_run = max(times) if t_end is None else float(t_end)
-    progress = None
     if not quiet:
         from workbench.cli import progress_bar
     studies = {}
@@ -93,11 +109,21 @@ def eigen_study(times=None, out_dir=None, *, keying: str = "both", stiffness: st
             fit_pts = [h and (k != "own-load" or abs(t - 0.2) < 1e-9) for h, t in zip(have, times)]
             if any(fit_pts) and (k == "own-load" or sum(fit_pts) >= 2):
                 refit = fit_stiffness(drive, pts, tg, keying=k, stiffness=stiffness, fit_points=fit_pts)
-        studies[k] = {"drive": drive, "res": res, "system": sysm, "records": recs, "lms": lms, "gear_modes": gms,
-                      "track_t": tt, "track_f": f_tr, "refit": refit, "wall_run_s": wall_run, "wall_lin_s": wall_lin}
+        studies[k] = {
+            "scenario": pb.scenario,
+            "drive": drive,
+            "res": res,
+            "system": sysm,
+            "records": recs,
+            "lms": lms,
+            "gear_modes": gms,
+            "track_t": tt,
+            "track_f": f_tr,
+            "refit": refit,
+            "wall_run_s": wall_run,
+            "wall_lin_s": wall_lin,
+        }
     return write_report(out, times, studies, keyings[0], stiffness)
-
-
 
 
 class KinelectricEigenStudy:
@@ -106,21 +132,38 @@ class KinelectricEigenStudy:
     name = "kinelectric-startup"
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
-        parser.add_argument("--at", type=float, action="append", default=None, metavar="T",
-                            help=f"time of an operating point in s (repeat; default {', '.join(f'{t:g}' for t in DEFAULT_TIMES)}, "
-                                 "the paper's)")
+        parser.add_argument(
+            "--at",
+            type=float,
+            action="append",
+            default=None,
+            metavar="T",
+            help=f"time of an operating point in s (repeat; default {', '.join(f'{t:g}' for t in DEFAULT_TIMES)}, "
+            "the paper's)",
+        )
         parser.add_argument("--out", default=None, help=f"output folder (default {REPORT_DIR}/)")
-        parser.add_argument("--keying", default="both", choices=KEYINGS,
-                            help="stiffness keying of the calibrated set: im-torque (the paper's 468/559 Hz), own-load, "
-                                 "or both (default: both, im-torque is the checked one)")
-        parser.add_argument("--stiffness", default="mesh-average", choices=STIFFNESS_MODELS,
-                            help="mesh stiffness of the linearisation (default mesh-average; frozen is also reported)")
-        parser.add_argument("--t-end", type=float, default=None, help="end of the run in s (default: the last --at time)")
+        parser.add_argument(
+            "--keying",
+            default="both",
+            choices=KEYINGS,
+            help="stiffness keying of the calibrated set: im-torque (the paper's 468/559 Hz), own-load, "
+            "or both (default: both, im-torque is the checked one)",
+        )
+        parser.add_argument(
+            "--stiffness",
+            default="mesh-average",
+            choices=STIFFNESS_MODELS,
+            help="mesh stiffness of the linearisation (default mesh-average; frozen is also reported)",
+        )
+        parser.add_argument(
+            "--t-end", type=float, default=None, help="end of the run in s (default: the last --at time)"
+        )
         parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
     def run(self, args: argparse.Namespace) -> list[Path]:
-        return eigen_study(args.at, out_dir=args.out, keying=args.keying, stiffness=args.stiffness, t_end=args.t_end,
-                           quiet=args.quiet)
+        return eigen_study(
+            args.at, out_dir=args.out, keying=args.keying, stiffness=args.stiffness, t_end=args.t_end, quiet=args.quiet
+        )
 
 
 def kinelectric_eigen_study() -> KinelectricEigenStudy:

@@ -13,8 +13,17 @@ from workbench.components.induction import InductionMachineParams
 from workbench.maps.pmsm import SyntheticPmsmParams
 
 FLYWHEEL_IM = InductionMachineParams(
-    pole_pairs=1, R_s=3.0e-3, R_R=2.5e-3, L_sigma=6.0e-6, L_M=80.0e-6, psi_R_rated=16.0e-3,
-    torque_max=10.5, current_max=600.0, n_max_rpm=45000.0, power_max=15000.0, u_dc=48.0,
+    pole_pairs=1,
+    R_s=3.0e-3,
+    R_R=2.5e-3,
+    L_sigma=6.0e-6,
+    L_M=80.0e-6,
+    psi_R_rated=16.0e-3,
+    torque_max=10.5,
+    current_max=600.0,
+    n_max_rpm=45000.0,
+    power_max=15000.0,
+    u_dc=48.0,
 )
 """Synthetic IM of the KinelectricDrive flywheel (SYNTHETIC, not from the paper).
 
@@ -30,11 +39,26 @@ rotor time constant L_M / R_R = 32 ms, copper losses about 0.7 kW (stator)
 + 0.7 kW (rotor)."""
 
 RING_PMSM = SyntheticPmsmParams(
-    pole_pairs=10, slots=24, psi_f=8.0e-3, L_d=55.0e-6, L_q=55.0e-6, L_sigma=10.0e-6, sat_u_f=0.15,
-    cross_fraction=0.6, R_s=10.0e-3, u_dc=48.0, n_max_rpm=3000.0, i_d_range=(-300.0, 300.0),
-    i_q_range=(-300.0, 300.0), ripple_ref_torque=10.0, ripple_orders=(60, 120, 180, 240),
-    ripple_amplitudes=(0.035, 0.024, 0.005, 0.003), ripple_phases=(0.0, 0.9, 2.1, 0.4), ripple_beta=0.5,
-    cogging_amplitude=0.012, cogging_phase=0.0,
+    pole_pairs=10,
+    slots=24,
+    psi_f=8.0e-3,
+    L_d=55.0e-6,
+    L_q=55.0e-6,
+    L_sigma=10.0e-6,
+    sat_u_f=0.15,
+    cross_fraction=0.6,
+    R_s=10.0e-3,
+    u_dc=48.0,
+    n_max_rpm=3000.0,
+    i_d_range=(-300.0, 300.0),
+    i_q_range=(-300.0, 300.0),
+    ripple_ref_torque=10.0,
+    ripple_orders=(60, 120, 180, 240),
+    ripple_amplitudes=(0.035, 0.024, 0.005, 0.003),
+    ripple_phases=(0.0, 0.9, 2.1, 0.4),
+    ripple_beta=0.5,
+    cogging_amplitude=0.012,
+    cogging_phase=0.0,
 )
 """Synthetic ring-machine PMSM (SYNTHETIC, not the paper's FEM).
 

@@ -42,11 +42,13 @@ def carrier_oscillation(res: Results, window_s: float = 0.02, n_orders: int = 4)
     start = int(np.searchsorted(t, 0.25))
     if len(t) - start < 2 * n:
         return {}
-    w = np.lib.stride_tricks.sliding_window_view(x[start:], n)[::max(1, n // 4)]
+    w = np.lib.stride_tricks.sliding_window_view(x[start:], n)[:: max(1, n // 4)]
     p2p = np.ptp(w, axis=1)
     k = int(np.argmax(p2p))
-    out = {"carrier_torque_Nm_p2p_max": float(p2p[k]),
-           "resonance_time_s": float(t[start + k * max(1, n // 4) + n // 2])}
+    out: dict[str, object] = {
+        "carrier_torque_Nm_p2p_max": float(p2p[k]),
+        "resonance_time_s": float(t[start + k * max(1, n // 4) + n // 2]),
+    }
     try:
         orders, _ = dominant_orders(t, x - np.mean(x), res["ring.angle"], n=n_orders, min_order=5.0)
         out["dominant_orders_carrier"] = [float(round(o, 1)) for o in orders]

@@ -15,7 +15,6 @@ from typing import ClassVar
 
 from workbench.units import deg_to_rad, rpm_to_rad_s
 
-
 GEAR_MODE_WHEELS = ("sun", "ring")
 """The central bodies of the KinelectricDrive's gear mode: the PMSM/ring vibrating through the meshes against the
 IM/flywheel/sun (the bodies :meth:`linearize.LinearModel.gear_mode` looks for)."""
@@ -61,7 +60,21 @@ class KinelectricDrive:
     """mesh damping factor D (paper Sec. 4.3), on each mesh's own equivalent mass."""
     mesh_phasing: str = "in-phase"
     """planet mesh phasing: "in-phase" (what the paper's orders 95/190 imply) or "geometric"."""
-    stiffness_loads: tuple[float, ...] = (0.0, 5.0, 10.0, 20.0, 40.0, 70.0, 100.0, 150.0, 200.0, 300.0, 500.0, 800.0, 1200.0)
+    stiffness_loads: tuple[float, ...] = (
+        0.0,
+        5.0,
+        10.0,
+        20.0,
+        40.0,
+        70.0,
+        100.0,
+        150.0,
+        200.0,
+        300.0,
+        500.0,
+        800.0,
+        1200.0,
+    )
     """load axis of the generated mesh-stiffness tables: normal force per mesh, N."""
     stiffness_angle_points: int = 64
     """points of the generated tables over one mesh period."""
@@ -86,13 +99,15 @@ class KinelectricDrive:
     (exponent ISO's); im-torque fits scale and exponent to 468 Hz at 0.2 s and 559 Hz at 2 s."""
 
     @classmethod
-    def calibrated(cls, keying: str = "im-torque", **overrides) -> "KinelectricDrive":
+    def calibrated(cls, keying: str = "im-torque", **overrides) -> KinelectricDrive:
         """The drive with a calibrated stiffness set (``"im-torque"``: reproduces 468/559 Hz; ``"own-load"``:
         468 Hz at 0.2 s only), other fields default unless overridden."""
         if keying not in cls.CALIBRATIONS:
             from workbench.errors import InputError
 
-            raise InputError("keying", f"no calibrated set for '{keying}'; calibrated sets are: {', '.join(cls.CALIBRATIONS)}")
+            raise InputError(
+                "keying", f"no calibrated set for '{keying}'; calibrated sets are: {', '.join(cls.CALIBRATIONS)}"
+            )
         return replace(cls(), **cls.CALIBRATIONS[keying], **overrides)
 
 

@@ -76,8 +76,16 @@ class CarrierHeldRotationalModel:
     @classmethod
     def from_pairs(cls, pair_sp, pair_rp, n_planets: int, J_sun: float, J_ring: float, J_planet: float):
         """From the workbench's :class:`~workbench.components.gear_geometry.GearPair` objects."""
-        return cls(J_sun, J_ring, J_planet, int(n_planets), pair_sp.base_radius1, pair_sp.base_radius2,
-                   abs(pair_rp.base_radius2), pair_sp.beta_b)
+        return cls(
+            J_sun,
+            J_ring,
+            J_planet,
+            int(n_planets),
+            pair_sp.base_radius1,
+            pair_sp.base_radius2,
+            abs(pair_rp.base_radius2),
+            pair_sp.beta_b,
+        )
 
     # ----------------------------------------------------------- matrices
     @property
@@ -102,7 +110,9 @@ class CarrierHeldRotationalModel:
             m1, m2 = J1 / (r1 * c) ** 2, J2 / (r2 * c) ** 2
             return m1 * m2 / (m1 + m2)
 
-        return red(self.J_sun, self.r_b_sun, self.J_planet, self.r_b_planet), red(self.J_ring, self.r_b_ring, self.J_planet, self.r_b_planet)
+        return red(self.J_sun, self.r_b_sun, self.J_planet, self.r_b_planet), red(
+            self.J_ring, self.r_b_ring, self.J_planet, self.r_b_planet
+        )
 
     # ----------------------------------------------------------- frequencies
     def omega_squared(self, k_sp, k_rp, which: str = "gear"):
@@ -140,12 +150,16 @@ class CarrierHeldRotationalModel:
         ke = np.diag(self.M) * v**2
         d = self.G @ v
         pe = self.n_planets * np.array([k_sp, k_rp]) * d**2
-        return {"frequency_Hz": math.sqrt(max(lam[k], 0.0)) / _TWO_PI, "shape": {"sun": v[0], "ring": v[1], "planets": v[2]},
-                "kinetic_energy_share": dict(zip(("sun", "ring", "planets"), ke / ke.sum())),
-                "elastic_energy_share": dict(zip(("sun-planet", "ring-planet"), pe / pe.sum()))}
+        return {
+            "frequency_Hz": math.sqrt(max(lam[k], 0.0)) / _TWO_PI,
+            "shape": {"sun": v[0], "ring": v[1], "planets": v[2]},
+            "kinetic_energy_share": dict(zip(("sun", "ring", "planets"), ke / ke.sum())),
+            "elastic_energy_share": dict(zip(("sun-planet", "ring-planet"), pe / pe.sum())),
+        }
 
-    def damping_ratio(self, k_sp: float, k_rp: float, D: float, which: str = "gear",
-                      secant_ratio: tuple[float, float] = (1.0, 1.0)) -> float:
+    def damping_ratio(
+        self, k_sp: float, k_rp: float, D: float, which: str = "gear", secant_ratio: tuple[float, float] = (1.0, 1.0)
+    ) -> float:
         """Modal damping ratio from mesh dampers ``2 D sqrt(c m_ref)`` on each mesh's own reference mass.
 
         ``ζ = D Σ_i e_i (ω / ω_i) sqrt(c_i / k_i)`` (module docstring), first
@@ -159,5 +173,10 @@ class CarrierHeldRotationalModel:
         m_sp, m_rp = self.mesh_reference_masses()
         e = m["elastic_energy_share"]
         r_sp, r_rp = (math.sqrt(r) for r in secant_ratio)
-        return float(D * (e["sun-planet"] * r_sp * w / math.sqrt(k_sp / m_sp)
-                          + e["ring-planet"] * r_rp * w / math.sqrt(k_rp / m_rp)))
+        return float(
+            D
+            * (
+                e["sun-planet"] * r_sp * w / math.sqrt(k_sp / m_sp)
+                + e["ring-planet"] * r_rp * w / math.sqrt(k_rp / m_rp)
+            )
+        )

@@ -7,12 +7,11 @@ from pathlib import Path
 
 import numpy as np
 
+from problems.kinelectric.spectra import campbell_figure, f0_track, spectrogram_figures
+from problems.kinelectric.stiffness import stiffness_tables
 from workbench.plots.mesh import plot_mesh_stiffness
 from workbench.plots.timeseries import figure, plot_channels, save_figure
 from workbench.results import Results
-
-from problems.kinelectric.spectra import campbell_figure, f0_track, spectrogram_figures
-from problems.kinelectric.stiffness import stiffness_tables
 
 PAPER = {
     "sun_speed_rpm_at_end": (12000.0, "Sec. 5, Fig. 9a: 12,000 rpm at t = 7 s"),
@@ -23,9 +22,15 @@ PAPER = {
     "im_torque_Nm_max": (10.5, "Sec. 5: maximum IM torque 10.5 Nm"),
     "pmsm_torque_Nm_at_0p2s": (10.0, "Sec. 5: stationary PMSM torque 10 Nm after 0.2 s"),
     "pmsm_torque_ripple_pct": (0.5, "Sec. 5, Fig. 9b: cogging about 0.5 % of the target (ideal gear)"),
-    "carrier_torque_ripple_pct": (0.5, "Sec. 5: about 0.5 % of the mean with the ideal gear; markedly more with the dynamic gear"),
+    "carrier_torque_ripple_pct": (
+        0.5,
+        "Sec. 5: about 0.5 % of the mean with the ideal gear; markedly more with the dynamic gear",
+    ),
     "resonance_time_s": (1.1, "Sec. 5: distinct resonance at t = 1.1 s (mesh order at f0; see the Campbell diagram)"),
-    "dominant_orders_carrier": ([60.0, 120.0, 95.0, 190.0], "Sec. 5, Fig. 11b: orders 60, 120 (cogging), 95, 190 (mesh)"),
+    "dominant_orders_carrier": (
+        [60.0, 120.0, 95.0, 190.0],
+        "Sec. 5, Fig. 11b: orders 60, 120 (cogging), 95, 190 (mesh)",
+    ),
 }
 """Published values the summary is compared with: key → (value, where)."""
 
@@ -37,22 +42,39 @@ def write_startup_report(problem, runs: dict[str, Results], summary: dict, out_d
     written = []
     for gear, res in runs.items():
         fig, (ax,) = figure()
-        plot_channels(res, {"sun.speed": "IM + sun", "ring.speed": "PMSM + ring", "carrier.speed": "carrier",
-                            "speed_ref.speed": "IM speed reference"},
-                      ax=ax, ylabel="speed n in rpm", to_rpm=True,
-                      title=f"Shaft speeds, {gear} gear (cf. paper Fig. {9 if gear == 'ideal' else 10}a)")
+        plot_channels(
+            res,
+            {
+                "sun.speed": "IM + sun",
+                "ring.speed": "PMSM + ring",
+                "carrier.speed": "carrier",
+                "speed_ref.speed": "IM speed reference",
+            },
+            ax=ax,
+            ylabel="speed n in rpm",
+            to_rpm=True,
+            title=f"Shaft speeds, {gear} gear (cf. paper Fig. {9 if gear == 'ideal' else 10}a)",
+        )
         path = out_dir / f"speeds_{gear}.png"
         save_figure(fig, path)
         written.append(path)
         fig, (ax,) = figure()
-        plot_channels(res, {"im.torque": "IM torque on sun", "pmsm.torque": "PMSM torque on ring",
-                            "carrier.torque": "reaction torque at carrier"},
-                      ax=ax, ylabel="torque M in N m",
-                      title=f"Machine and reaction torques, {gear} gear (cf. paper Fig. {9 if gear == 'ideal' else 10}b)")
+        plot_channels(
+            res,
+            {
+                "im.torque": "IM torque on sun",
+                "pmsm.torque": "PMSM torque on ring",
+                "carrier.torque": "reaction torque at carrier",
+            },
+            ax=ax,
+            ylabel="torque M in N m",
+            title=f"Machine and reaction torques, {gear} gear (cf. paper Fig. {9 if gear == 'ideal' else 10}b)",
+        )
         path = out_dir / f"torques_{gear}.png"
         save_figure(fig, path)
         written.append(path)
-    crossings, track = {}, None
+    crossings: dict[str, object] = {}
+    track = None
     if "dynamic" in runs:
         written += _gear_figures(problem, runs, out_dir)
         res = runs["dynamic"]
@@ -72,8 +94,11 @@ def _gear_figures(problem, runs, out_dir: Path) -> list[Path]:
     """The stiffness maps (cf. paper Fig. 8) and the carrier torque of both gear models."""
     written = []
     for name, table in zip(("sun-planet", "planet-ring"), stiffness_tables(problem.drive)):
-        fig, _ = plot_mesh_stiffness(table, loads=[5.0, 20.0, 75.0, 200.0, 500.0],
-                                     title=f"Mesh stiffness {name} (synthetic, ISO 6336; cf. paper Fig. 8)")
+        fig, _ = plot_mesh_stiffness(
+            table,
+            loads=[5.0, 20.0, 75.0, 200.0, 500.0],
+            title=f"Mesh stiffness {name} (synthetic, ISO 6336; cf. paper Fig. 8)",
+        )
         path = out_dir / f"mesh_stiffness_{name}.png"
         fig.savefig(path, dpi=130)
         written.append(path)
@@ -101,6 +126,18 @@ def _fmt(v) -> str:
     return str(v)
 
 
+def describe_solver(record: dict) -> str:
+    """One line on the run's solver from its recorded options (``Results.meta["solver"]``)."""
+    name = record.get("solver", "?")
+    if name == "sampled":
+        inner = record.get("inner", {})
+        return f"`sampled`, controls at {record.get('rate_Hz', 0) / 1e3:g} kHz, inner {describe_solver(inner)}"
+    if name == "rk4" and "step_s" in record:
+        return f"`rk4` with h = {record['step_s'] * 1e6:.4g} us"
+    tol = [f"{k} = {record[k]:g}" for k in ("rtol", "atol") if k in record]
+    return f"`{name}`" + (f" ({', '.join(tol)})" if tol else "")
+
+
 def _readme(problem, runs: dict[str, Results], summary: dict, track=None, crossings=None) -> str:
     sc, dr = problem.scenario, problem.drive
     gears = list(runs)
@@ -117,7 +154,7 @@ def _readme(problem, runs: dict[str, Results], summary: dict, track=None, crossi
         f"IM speed reference: ramp of {sc.ramp_slope * 60 / (2 * math.pi):.0f} rpm/s to "
         f"{sc.target_speed * 60 / (2 * math.pi):.0f} rpm; IM torque limit {sc.im_torque_max} N m; "
         f"PMSM torque {sc.load_torque} N m reached at {sc.load_rise_time} s; "
-        f"{any_run.t[-1]:g} s at {any_run.fs / 1e3:g} kHz output; solver `{solver.get('solver', '?')}`.",
+        f"{any_run.t[-1]:g} s at {any_run.fs / 1e3:g} kHz output; solver: {describe_solver(solver)}.",
         "",
         "## What is modelled",
         "",
@@ -149,16 +186,24 @@ def _readme(problem, runs: dict[str, Results], summary: dict, track=None, crossi
         "- **Synthetic** (the paper publishes none of them): the mesh-stiffness tables (ISO 6336-1 method B with a "
         "contact-line shape from an **assumed geometry**: normal module 1 mm, 20 deg pressure and helix angle, 15 mm "
         f"face width; scale {dr.stiffness_scale:g}, low-load exponent {dr.stiffness_load_exponent:g}), "
-        + ("the PMSM maps (one co-energy function, ripple sized to 0.5 % at 10 N m), the IM parameters (15 kW, "
-           "45,000 rpm, 48 V), " if machines else "")
+        + (
+            "the PMSM maps (one co-energy function, ripple sized to 0.5 % at 10 N m), the IM parameters (15 kW, "
+            "45,000 rpm, 48 V), "
+            if machines
+            else ""
+        )
         + "the speed-loop gains.",
         f"- **Fitted to the paper**: the IM speed loop (omega_n = {sc.speed_loop_omega_n} rad/s, zeta = "
         f"{sc.speed_loop_zeta}) to the 4 % overshoot and 12,000 rpm at 7 s; "
         + ("the PMSM ripple amplitude (0.5 %) in the synthetic maps; " if machines else "")
-        + (f"the mesh-stiffness law (keying `{dr.stiffness_keying}`, scale {dr.stiffness_scale:g}, exponent "
-           f"{dr.stiffness_load_exponent:g}) to the paper's gear-mode frequency (468 Hz at t = 0.2 s"
-           + (" and 559 Hz at 2 s" if dr.stiffness_keying != "own-load" else "; the 2 s value is then a prediction")
-           + ", `reports/kinelectric-eigen/`)." if dr.stiffness_scale != 1.0 else "nothing in the stiffness (ISO as generated)."),
+        + (
+            f"the mesh-stiffness law (keying `{dr.stiffness_keying}`, scale {dr.stiffness_scale:g}, exponent "
+            f"{dr.stiffness_load_exponent:g}) to the paper's gear-mode frequency (468 Hz at t = 0.2 s"
+            + (" and 559 Hz at 2 s" if dr.stiffness_keying != "own-load" else "; the 2 s value is then a prediction")
+            + ", `reports/kinelectric-eigen/`)."
+            if dr.stiffness_scale != 1.0
+            else "nothing in the stiffness (ISO as generated)."
+        ),
         "- **Predictions** (not fitted): the carrier-torque oscillation, the resonance times, the dominant orders, the "
         "mesh forces and load sharing, the agreement of ideal and dynamic gear.",
         "",
@@ -175,21 +220,35 @@ def _readme(problem, runs: dict[str, Results], summary: dict, track=None, crossi
         row += [_fmt(paper[0]), paper[1]] if paper else ["", ""]
         lines.append("| " + " | ".join(row) + " |")
     if {"ideal", "dynamic"} <= set(runs):
-        lines += ["", "### Ideal against dynamic gear, means over the last second", "",
-                  "| channel | ideal | dynamic | difference |", "|---|---|---|---|"]
+        lines += [
+            "",
+            "### Ideal against dynamic gear, means over the last second",
+            "",
+            "| channel | ideal | dynamic | difference |",
+            "|---|---|---|---|",
+        ]
         for ch in ("sun.speed", "ring.speed", "im.torque", "pmsm.torque", "carrier.torque"):
             a, b = (float(np.mean(runs[g][ch][runs[g].t >= runs[g].t[-1] - 1.0])) for g in ("ideal", "dynamic"))
             lines.append(f"| {ch} [{runs['ideal'].units[ch]}] | {a:.6g} | {b:.6g} | {100 * (b - a) / abs(a):+.3g} % |")
     if track is not None:
-        lines += ["", "## Gear mode and resonance crossings", "",
-                  "Linearised gear mode along the dynamic-gear run (mesh-period-averaged stiffness):", "",
-                  "| t [s] | " + " | ".join(f"{t:.2f}" for t in track["t"]) + " |",
-                  "|---|" + "---|" * len(track["t"]),
-                  "| f0 [Hz] | " + " | ".join(f"{f:.0f}" for f in track["f_Hz"]) + " |",
-                  "| damping ratio | " + " | ".join(f"{z:.4f}" for z in track["damping_ratio"]) + " |", ""]
+        lines += [
+            "",
+            "## Gear mode and resonance crossings",
+            "",
+            "Linearised gear mode along the dynamic-gear run (mesh-period-averaged stiffness):",
+            "",
+            "| t [s] | " + " | ".join(f"{t:.2f}" for t in track["t"]) + " |",
+            "|---|" + "---|" * len(track["t"]),
+            "| f0 [Hz] | " + " | ".join(f"{f:.0f}" for f in track["f_Hz"]) + " |",
+            "| damping ratio | " + " | ".join(f"{z:.4f}" for z in track["damping_ratio"]) + " |",
+            "",
+        ]
         if crossings:
             lines += ["Predicted times at which an order of the PMSM speed crosses f0(t) (first three):", ""]
-            lines += [f"- order {k}: " + (", ".join(f"{v} s" for v in vs) if vs else "no crossing") for k, vs in crossings.items()]
+            lines += [
+                f"- order {k}: " + (", ".join(f"{v} s" for v in vs) if vs else "no crossing")
+                for k, vs in crossings.items()
+            ]
         lines += [
             "",
             "What this says about the paper's ambiguities: the paper attributes its distinct resonance at "
@@ -199,7 +258,8 @@ def _readme(problem, runs: dict[str, Results], summary: dict, track=None, crossi
             f"oscillation (resonance_time_s = {summary.get('dynamic', {}).get('resonance_time_s', float('nan')):.3g} s) "
             "sits at the order-95 crossing, not at order 60's: the mesh order excites the gear mode far more than the "
             "0.5 % cogging. The orders 95/190 in the carrier torque need in-phase planets: with the geometric "
-            "(sequential) phasing of 19/95 teeth and 3 planets they cancel in the net torque (tests/workbench/test_dynamic_gear.py). "
+            "(sequential) phasing of 19/95 teeth and 3 planets they cancel in the net torque "
+            "(tests/workbench/test_dynamic_gear.py). "
             "With the stiffness keyed by each mesh's own load (this run), f0 hardly changes between t = 0.2 s and 2 s, "
             "because the flywheel makes the meshes carry about the PMSM torque at both times; the paper's 468 -> 559 Hz "
             "rise needs the table keyed by a machine torque (reports/kinelectric-eigen/).",
@@ -215,17 +275,26 @@ def _readme(problem, runs: dict[str, Results], summary: dict, track=None, crossi
     for g in gears:
         lines += [f"![speeds, {g} gear](speeds_{g}.png)", "", f"![torques, {g} gear](torques_{g}.png)", ""]
     if "dynamic" in gears:
-        lines += ["![carrier torque, both gears](carrier_torque_zoom.png)", "",
-                  "![spectrogram PMSM torque](spectrogram_pmsm.png)", "",
-                  "![spectrogram carrier torque](spectrogram_carrier.png)", ""]
+        lines += [
+            "![carrier torque, both gears](carrier_torque_zoom.png)",
+            "",
+            "![spectrogram PMSM torque](spectrogram_pmsm.png)",
+            "",
+            "![spectrogram carrier torque](spectrogram_carrier.png)",
+            "",
+        ]
         if track is not None:
             lines += ["![Campbell diagram](campbell.png)", ""]
-        lines += ["![mesh stiffness sun-planet](mesh_stiffness_sun-planet.png)", "",
-                  "![mesh stiffness planet-ring](mesh_stiffness_planet-ring.png)", ""]
+        lines += [
+            "![mesh stiffness sun-planet](mesh_stiffness_sun-planet.png)",
+            "",
+            "![mesh stiffness planet-ring](mesh_stiffness_planet-ring.png)",
+            "",
+        ]
     lines += [
         "## Files",
         "",
-        "- `summary.json`: the table above, one object per gear model and the paper's values under `\"paper\"`.",
+        '- `summary.json`: the table above, one object per gear model and the paper\'s values under `"paper"`.',
         "- `results.h5`: the recorded channels at the output rate (one HDF5 group per gear model; not kept in git).",
         "",
     ]

@@ -13,12 +13,11 @@ from pathlib import Path
 
 import numpy as np
 
+from problems.kinelectric.parameters import GEAR_MODE_WHEELS as WHEELS
 from workbench import signals
 from workbench.plots.spectra import plot_campbell, plot_spectrogram
 from workbench.plots.timeseries import save_figure
 from workbench.results import Results
-
-from problems.kinelectric.parameters import GEAR_MODE_WHEELS as WHEELS
 
 PMSM_ORDERS = (60, 120, 180, 240)
 """Cogging / ripple orders of the PMSM torque (paper Fig. 11a)."""
@@ -42,11 +41,18 @@ def spectrogram_figures(res: Results, track: dict | None, out_dir: Path, *, f_ma
     written = []
     w_ring = np.abs(res["ring.speed"])
     for name, channel, orders in (("pmsm", "pmsm.torque", PMSM_ORDERS), ("carrier", "carrier.torque", CARRIER_ORDERS)):
-        spec = signals.spectrogram(res.t, res[channel], window_s=0.04, overlap=0.75, scaling="peak", db_ref=1.0, unit="N m")
+        spec = signals.spectrogram(
+            res.t, res[channel], window_s=0.04, overlap=0.75, scaling="peak", db_ref=1.0, unit="N m"
+        )
         fig, ax = plt.subplots(figsize=(8, 4.5), constrained_layout=True)
-        plot_spectrogram(spec, ax=ax, order_lines=(res.t, w_ring, orders), f_max=f_max,
-                         title=f"Spectrogram of the {'PMSM torque' if name == 'pmsm' else 'carrier reaction torque'} "
-                               f"(orders w.r.t. PMSM speed; cf. paper Fig. 11{'a' if name == 'pmsm' else 'b'})")
+        plot_spectrogram(
+            spec,
+            ax=ax,
+            order_lines=(res.t, w_ring, orders),
+            f_max=f_max,
+            title=f"Spectrogram of the {'PMSM torque' if name == 'pmsm' else 'carrier reaction torque'} "
+            f"(orders w.r.t. PMSM speed; cf. paper Fig. 11{'a' if name == 'pmsm' else 'b'})",
+        )
         if track is not None:
             ax.plot(track["t"], track["f_Hz"], "w--", lw=1.5, label="f0(t), linearised gear mode")
             ax.legend(loc="upper left", fontsize=8)
@@ -65,8 +71,11 @@ def campbell_figure(res: Results, track: dict | None, out_dir: Path) -> tuple[li
     speeds = np.linspace(0.0, float(np.max(w_ring)), 400)
     camp = signals.campbell(speeds, sorted(set(PMSM_ORDERS + CARRIER_ORDERS)), band)
     fig, ax = plt.subplots(figsize=(8, 4.5), constrained_layout=True)
-    plot_campbell(camp, ax=ax, title=f"Campbell diagram: orders of the PMSM speed and the gear-mode band "
-                                     f"{band[0]:.0f}-{band[1]:.0f} Hz")
+    plot_campbell(
+        camp,
+        ax=ax,
+        title=f"Campbell diagram: orders of the PMSM speed and the gear-mode band {band[0]:.0f}-{band[1]:.0f} Hz",
+    )
     path = out_dir / "campbell.png"
     save_figure(fig, path)
     # crossing times of the run's (smoothed) PMSM speed with f0(t)

@@ -25,12 +25,17 @@ from __future__ import annotations
 
 import fnmatch
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
+from problems.kinelectric.drives import DriveSettings, drive_blocks
+from problems.kinelectric.metrics import carrier_oscillation, torque_ripple_pct
+from problems.kinelectric.parameters import KinelectricDrive, StartupScenario
+from problems.kinelectric.report import write_startup_report
+from problems.kinelectric.stiffness import check_keying, gear_pairs, key_gain, stiffness_tables
 from workbench.components.mechanics import Inertia, MotionTarget, TorqueActuator, TorqueRamp
 from workbench.components.planetary import DynamicPlanetaryGear, IdealPlanetaryGear, planet_names, stationary_ratio
 from workbench.control.pi import SpeedPI
@@ -42,18 +47,25 @@ from workbench.solvers import CVODES, IDAS, RK4, BackendOptions, Sampled, simula
 from workbench.system import System
 from workbench.units import rad_s_to_rpm
 
-from problems.kinelectric.drives import DriveSettings, drive_blocks
-from problems.kinelectric.metrics import carrier_oscillation, torque_ripple_pct
-from problems.kinelectric.parameters import KinelectricDrive, StartupScenario
-from problems.kinelectric.report import write_startup_report
-from problems.kinelectric.stiffness import check_keying, gear_pairs, key_gain, stiffness_tables
-
 GEARS = ("ideal", "dynamic")
 DRIVES = ("machines", "torque-sources")
 RECORDED_CHANNELS = (
-    "*.speed", "im.torque", "pmsm.torque", "carrier.*", "im.flux", "im.current",
-    "im.torque_ref", "im.flux_ref", "pmsm.current", "pmsm_ref.torque", "*.hold_u_*.value",
-    "gear.*.force", "gear.*.stiffness", "gear.*.load", "gear.*.mesh_phase", "gear.*_torque",
+    "*.speed",
+    "im.torque",
+    "pmsm.torque",
+    "carrier.*",
+    "im.flux",
+    "im.current",
+    "im.torque_ref",
+    "im.flux_ref",
+    "pmsm.current",
+    "pmsm_ref.torque",
+    "*.hold_u_*.value",
+    "gear.*.force",
+    "gear.*.stiffness",
+    "gear.*.load",
+    "gear.*.mesh_phase",
+    "gear.*_torque",
 )
 """What runs with machines record besides the states (shell patterns; a leaner set runs faster)."""
 
@@ -67,7 +79,11 @@ def sun_referred_inertia(drive: KinelectricDrive) -> float:
 
     J_eq = J_s + J_r (z_s/z_r)² + N J_p (z_s/z_p)² (rigid gear, carrier held).
     """
-    return drive.J_sun + drive.J_ring * (drive.z_sun / drive.z_ring) ** 2 + drive.n_planets * drive.J_planet * (drive.z_sun / drive.z_planet) ** 2
+    return (
+        drive.J_sun
+        + drive.J_ring * (drive.z_sun / drive.z_ring) ** 2
+        + drive.n_planets * drive.J_planet * (drive.z_sun / drive.z_planet) ** 2
+    )
 
 
 def speed_pi_gains(J, omega_n: float, zeta: float):
@@ -80,7 +96,7 @@ def speed_pi_gains(J, omega_n: float, zeta: float):
     return 2.0 * zeta * omega_n * J, omega_n**2 * J
 
 
-PLANET_SCALES = {"planet_angle_scale": 500.0, "planet_speed_scale": 600.0}
+PLANET_ANGLE_SCALE, PLANET_SPEED_SCALE = 500.0, 600.0
 """Nominal planet angle (rad) and speed (rad/s) for the solver's error control."""
 
 
@@ -93,17 +109,41 @@ def build_gear(drive: KinelectricDrive, gear: str, energy_outputs: bool = True):
     by a machine torque through a gain (the gear's input ``load_key_signal``).
     """
     if gear == "ideal":
-        return IdealPlanetaryGear("gear", drive.z_sun, drive.z_planet, drive.z_ring, drive.n_planets, m_n=drive.m_n,
-                                  beta=drive.beta, J_planet=drive.J_planet, m_planet=drive.m_planet, **PLANET_SCALES)
+        return IdealPlanetaryGear(
+            "gear",
+            drive.z_sun,
+            drive.z_planet,
+            drive.z_ring,
+            drive.n_planets,
+            m_n=drive.m_n,
+            beta=drive.beta,
+            J_planet=drive.J_planet,
+            m_planet=drive.m_planet,
+            planet_angle_scale=PLANET_ANGLE_SCALE,
+            planet_speed_scale=PLANET_SPEED_SCALE,
+        )
     check_keying(drive.stiffness_keying)
     sp, rp = gear_pairs(drive)
     table_sp, table_rp = stiffness_tables(drive)
     key = key_gain(drive.stiffness_keying, sp, rp, drive.n_planets)
-    return DynamicPlanetaryGear("gear", sp, rp, drive.n_planets, table_sp, table_rp, J_planet=drive.J_planet,
-                                m_planet=drive.m_planet, phasing=drive.mesh_phasing,
-                                load_key_gain=None if key is None else key[1], D=drive.damping_factor,
-                                scale=drive.stiffness_scale, backlash=drive.backlash, energy_outputs=energy_outputs,
-                                **PLANET_SCALES)
+    return DynamicPlanetaryGear(
+        "gear",
+        sp,
+        rp,
+        drive.n_planets,
+        table_sp,
+        table_rp,
+        J_planet=drive.J_planet,
+        m_planet=drive.m_planet,
+        phasing=drive.mesh_phasing,
+        load_key_gain=None if key is None else key[1],
+        D=drive.damping_factor,
+        scale=drive.stiffness_scale,
+        backlash=drive.backlash,
+        energy_outputs=energy_outputs,
+        planet_angle_scale=PLANET_ANGLE_SCALE,
+        planet_speed_scale=PLANET_SPEED_SCALE,
+    )
 
 
 def planet_inertia_names(drive: KinelectricDrive, gear: str) -> list[str]:
@@ -113,15 +153,19 @@ def planet_inertia_names(drive: KinelectricDrive, gear: str) -> list[str]:
     return [f"gear.{p}.J" for p in planet_names(drive.n_planets)]
 
 
-def build_startup_system(drive: KinelectricDrive = KinelectricDrive(), scenario: StartupScenario = StartupScenario(),
-                         gear: str = "dynamic", drives: str = "machines",
-                         settings: DriveSettings = DriveSettings()) -> System:
+def build_startup_system(
+    drive: KinelectricDrive | None = None,
+    scenario: StartupScenario | None = None,
+    gear: str = "dynamic",
+    drives: str = "machines",
+    settings: DriveSettings | None = None,
+) -> System:
     """The start-up drivetrain as one symbolic system.
 
     Parameters
     ----------
     drive, scenario
-        Parameter set and scenario.
+        Parameter set and scenario (default the paper's, uncalibrated stiffness).
     gear : str
         Gear model, one of :data:`GEARS`.
     drives : str
@@ -131,6 +175,9 @@ def build_startup_system(drive: KinelectricDrive = KinelectricDrive(), scenario:
     settings : DriveSettings
         Drive and control settings (machines only).
     """
+    drive = KinelectricDrive() if drive is None else drive
+    scenario = StartupScenario() if scenario is None else scenario
+    settings = DriveSettings() if settings is None else settings
     if gear not in GEARS:
         raise InputError("gear", f"unknown gear model '{gear}'; valid gear models are: {', '.join(GEARS)}")
     if drives not in DRIVES:
@@ -173,12 +220,16 @@ def build_startup_system(drive: KinelectricDrive = KinelectricDrive(), scenario:
     omega_n, zeta = scenario.speed_loop_omega_n, scenario.speed_loop_zeta
 
     def J_eq(P):  # as sun_referred_inertia, of the parameters
-        planet_sum = drive.n_planets * P[planets[0]] if gear == "ideal" else sum(P[q] for q in planets[1:]) + P[planets[0]]
+        planet_sum = (
+            drive.n_planets * P[planets[0]] if gear == "ideal" else sum(P[q] for q in planets[1:]) + P[planets[0]]
+        )
         return P["sun.J"] + P["ring.J"] * c_ring + planet_sum * c_planet
 
     kp_name, ki_name = (f"{pi}.speed_kp", f"{pi}.speed_ki") if drives == "machines" else (f"{pi}.kp", f"{pi}.ki")
-    derived = {kp_name: lambda P: speed_pi_gains(J_eq(P), omega_n, zeta)[0],
-               ki_name: lambda P: speed_pi_gains(J_eq(P), omega_n, zeta)[1]}
+    derived = {
+        kp_name: lambda P: speed_pi_gains(J_eq(P), omega_n, zeta)[0],
+        ki_name: lambda P: speed_pi_gains(J_eq(P), omega_n, zeta)[1],
+    }
     return System(blocks, connections, derived=derived, name=f"kinelectric-startup/{gear}/{drives}")
 
 
@@ -190,8 +241,10 @@ class StartupProblem:
     """The physical keying (each mesh's own load) with the stiffness scale fitted to 468 Hz at t = 0.2 s."""
     scenario: StartupScenario = field(default_factory=StartupScenario)
     name: str = "kinelectric-startup"
-    description: str = ("KinelectricDrive start-up: IM (FOC, 16 kHz digital control) ramps 2300 rpm/s to 12,000 rpm, "
-                        "PMSM (torque control) loads 10 Nm, carrier held (Franck et al. 2021)")
+    description: str = (
+        "KinelectricDrive start-up: IM (FOC, 16 kHz digital control) ramps 2300 rpm/s to 12,000 rpm, "
+        "PMSM (torque control) loads 10 Nm, carrier held (Franck et al. 2021)"
+    )
     cases: tuple[str, ...] = GEARS
     drives: str = "machines"
     settings: DriveSettings = field(default_factory=DriveSettings)
@@ -219,6 +272,7 @@ class StartupProblem:
         if self.drives != "machines":
             return choose_solver({k: defaults[k] for k in self.solvers}, name, self.name, **settings)
         inner = choose_solver(defaults, name, self.name, **settings)
+        assert isinstance(inner, (RK4, CVODES, IDAS))
         return Sampled(rate=self.settings.control_rate, inner=inner)
 
     def system(self, gear: str = "dynamic") -> System:
@@ -235,9 +289,16 @@ class StartupProblem:
         names = self.system(gear).y_names
         return [c for c in self.channels if fnmatch.filter(names, c)]
 
-    def run(self, case: str = "dynamic", *, t_end: float | None = None, fs: float | None = None,
-            solver: BackendOptions | None = None, params: dict | None = None,
-            progress: Callable[[float, float], None] | None = None) -> Results:
+    def run(
+        self,
+        case: str = "dynamic",
+        *,
+        t_end: float | None = None,
+        fs: float | None = None,
+        solver: BackendOptions | None = None,
+        params: dict | None = None,
+        progress: Callable[[float, float], None] | None = None,
+    ) -> Results:
         """Simulate the start-up with one gear model (default 7 s at 80 kHz), ``solver`` as :meth:`solver` gives."""
         if case not in GEARS:
             raise InputError("case", f"unknown case '{case}' of {self.name}; valid cases are: {', '.join(GEARS)}")
@@ -245,8 +306,16 @@ class StartupProblem:
         fs = self.fs if fs is None else fs
         meta = {"problem": self.name, "gear": case, "drives": self.drives}
         channels = self.recorded_channels(case) if self.drives == "machines" else None
-        return simulate(self.system(case), t_end, fs, solver=solver or self.solver(), params=params,
-                        channels=channels, progress=progress, meta=meta)
+        return simulate(
+            self.system(case),
+            t_end,
+            fs,
+            solver=solver or self.solver(),
+            params=params,
+            channels=channels,
+            progress=progress,
+            meta=meta,
+        )
 
     def summary(self, runs: dict[str, Results]) -> dict:
         """Headline figures per gear model (summary.json)."""
@@ -260,17 +329,18 @@ class StartupProblem:
         ramp_end = target / self.scenario.ramp_slope
         after = t >= ramp_end
         sun_rpm = rad_s_to_rpm(res["sun.speed"])
-        out = {
+        out: dict[str, object] = {
             "t_end_s": float(t[-1]),
             "sun_speed_rpm_at_end": float(sun_rpm[-1]),
             "ring_speed_rpm_at_end": float(rad_s_to_rpm(res["ring.speed"][-1])),
             "speed_ratio_at_end": float(res["sun.speed"][-1] / res["ring.speed"][-1]),
             "stationary_ratio": stationary_ratio(self.drive.z_sun, self.drive.z_ring),
             "carrier_torque_Nm_mean_last_s": float(np.mean(res["carrier.torque"][last])),
-            "sun_torque_Nm_max": float(np.max(res["im.torque"])),
             "im_torque_Nm_max": float(np.max(res["im.torque"])),
             "pmsm_torque_Nm_mean_last_s": float(np.mean(res["pmsm.torque"][last])),
-            "overshoot_pct": float(100.0 * (np.max(res["sun.speed"][after]) / target - 1.0)) if after.any() else math.nan,
+            "overshoot_pct": float(100.0 * (np.max(res["sun.speed"][after]) / target - 1.0))
+            if after.any()
+            else math.nan,
             "wall_time_s": float(res.meta["stats"]["wall_time_s"]),
             "realtime_factor": float(res.meta["stats"]["wall_time_s"] / t[-1]),
         }
@@ -307,6 +377,9 @@ def startup_problem() -> StartupProblem:
 
 def startup_problem_torque_sources() -> StartupProblem:
     """Entry point of ``kinelectric-startup-torque-sources``: ideal torque sources stand in for the drives."""
-    return StartupProblem(name="kinelectric-startup-torque-sources", drives="torque-sources",
-                          description="KinelectricDrive start-up with ideal torque sources for the machines "
-                                      "(continuous speed PI on the sun, torque ramp on the ring)")
+    return StartupProblem(
+        name="kinelectric-startup-torque-sources",
+        drives="torque-sources",
+        description="KinelectricDrive start-up with ideal torque sources for the machines "
+        "(continuous speed PI on the sun, torque ramp on the ring)",
+    )

@@ -29,7 +29,7 @@ import math
 
 import numpy as np
 
-from workbench.components.gear_geometry import planetary_pairs
+from workbench.components.gear_geometry import GearPair, planetary_pairs
 from workbench.errors import InputError
 from workbench.maps.mesh_stiffness import (
     ISO_LOAD_EXPONENT,
@@ -51,7 +51,9 @@ KEY_SIGNALS = {"im-torque": ("im.torque", "sun"), "pmsm-torque": ("pmsm.torque",
 
 def check_keying(keying: str) -> str:
     if keying not in KEYINGS:
-        raise InputError("stiffness_keying", f"unknown stiffness keying '{keying}'; valid keyings are: {', '.join(KEYINGS)}")
+        raise InputError(
+            "stiffness_keying", f"unknown stiffness keying '{keying}'; valid keyings are: {', '.join(KEYINGS)}"
+        )
     return keying
 
 
@@ -67,7 +69,9 @@ def load_factor(load_N: float, pair, exponent):
 
 def mesh_stiffness_table(pair, loads_N, n_angle: int, exponent: float = ISO_LOAD_EXPONENT) -> MeshStiffnessTable:
     """The table ``c_γα b shape(φ) f_low(F; a)`` (N/m) over mesh phase and normal load (scale not applied)."""
-    return generate_mesh_stiffness(pair, loads_N, n_angle=n_angle, line_load_floor=LINE_LOAD_FLOOR, load_exponent=exponent)
+    return generate_mesh_stiffness(
+        pair, loads_N, n_angle=n_angle, line_load_floor=LINE_LOAD_FLOOR, load_exponent=exponent
+    )
 
 
 def full_load_shape(table: MeshStiffnessTable, pair, exponent: float = ISO_LOAD_EXPONENT):
@@ -85,9 +89,11 @@ def key_gain(keying: str, pair_sp, pair_rp, n_planets: int) -> tuple[str, float]
     return signal, 1.0 / (n_planets * r_b * math.cos(pair_sp.beta_b))
 
 
-def gear_pairs(drive):
+def gear_pairs(drive) -> tuple[GearPair, GearPair]:
     """Sun–planet and planet–ring geometry of the KinelectricDrive (assumed module, angles, width)."""
-    return planetary_pairs(drive.z_sun, drive.z_planet, drive.z_ring, drive.m_n, drive.alpha_n, drive.beta, drive.face_width)
+    return planetary_pairs(
+        drive.z_sun, drive.z_planet, drive.z_ring, drive.m_n, drive.alpha_n, drive.beta, drive.face_width
+    )
 
 
 def stiffness_tables(drive):
@@ -100,5 +106,7 @@ def stiffness_tables(drive):
     in the mesh elements, not here.
     """
     sp, rp = gear_pairs(drive)
-    return tuple(mesh_stiffness_table(pair, drive.stiffness_loads, drive.stiffness_angle_points, drive.stiffness_load_exponent)
-                 for pair in (sp, rp))
+    return tuple(
+        mesh_stiffness_table(pair, drive.stiffness_loads, drive.stiffness_angle_points, drive.stiffness_load_exponent)
+        for pair in (sp, rp)
+    )

@@ -42,15 +42,14 @@ from linearize.modal_tuning import tune_mode_damping
 from linearize.operating_point import OperatingPoint, snapshot
 from linearize.studies import frequency_response
 from linearize.tuning import symbolic_linear_model
+from problems.kinelectric.metrics import carrier_oscillation
+from problems.kinelectric.parameters import GEAR_MODE_WHEELS as WHEELS
+from problems.kinelectric.startup import StartupProblem, startup_problem
 from workbench.control.active_damping import ActiveDamping
 from workbench.control.delay import PadeDelay
 from workbench.solvers import simulate
 from workbench.solvers.sampled import hold_blocks
 from workbench.system import System
-
-from problems.kinelectric.metrics import carrier_oscillation
-from problems.kinelectric.parameters import GEAR_MODE_WHEELS as WHEELS
-from problems.kinelectric.startup import StartupProblem, startup_problem
 
 AD = "pmsm_ad"
 K_NAME, F_NAME = f"{AD}.K", f"{AD}.f_hp"
@@ -80,20 +79,30 @@ class TuningSettings:
 # --------------------------------------------------------------------------- systems
 def active_damping_system(problem: StartupProblem) -> System:
     """The start-up system (dynamic gear) with ``pmsm_ad`` between the torque reference and the PMSM drive."""
-    return problem.system("dynamic").cached("active_damping", lambda: problem.system("dynamic").variant(
-        add=[ActiveDamping(AD, digital=True)], disconnect=[("pmsm_ref.torque", "pmsm.torque_ref")],
-        connect=[("pmsm_ref.torque", f"{AD}.torque_ref_in"), ("ring.speed", f"{AD}.speed"),
-                 (f"{AD}.torque_ref_out", "pmsm.torque_ref")],
-        name="kinelectric-startup/dynamic/machines+active-damping"))
+    return problem.system("dynamic").cached(
+        "active_damping",
+        lambda: problem.system("dynamic").variant(
+            add=[ActiveDamping(AD, digital=True)],
+            disconnect=[("pmsm_ref.torque", "pmsm.torque_ref")],
+            connect=[
+                ("pmsm_ref.torque", f"{AD}.torque_ref_in"),
+                ("ring.speed", f"{AD}.speed"),
+                (f"{AD}.torque_ref_out", "pmsm.torque_ref"),
+            ],
+            name="kinelectric-startup/dynamic/machines+active-damping",
+        ),
+    )
 
 
 def continuous_system(sampled: System, tau: float) -> System:
     """The sampled system with every SampleHold closed through a Padé delay ``tau`` (s), for linearisation."""
     holds = hold_blocks(sampled)
     units = {h: sampled.unit(f"{h}.sampled") for h in holds}
-    return sampled.variant(add=[PadeDelay(f"{h}.delay", tau, units[h], scale=10.0) for h in holds],
-                           connect=[c for h in holds for c in ((f"{h}.sampled", f"{h}.delay.u"), (f"{h}.delay.y", f"{h}.held"))],
-                           name=f"{sampled.name} (continuous, Pade delay {tau:.3g} s)")
+    return sampled.variant(
+        add=[PadeDelay(f"{h}.delay", tau, units[h], scale=10.0) for h in holds],
+        connect=[c for h in holds for c in ((f"{h}.sampled", f"{h}.delay.u"), (f"{h}.delay.y", f"{h}.held"))],
+        name=f"{sampled.name} (continuous, Pade delay {tau:.3g} s)",
+    )
 
 
 def continuous_point(sampled: System, cont: System, res, t: float) -> OperatingPoint:
@@ -101,19 +110,30 @@ def continuous_point(sampled: System, cont: System, res, t: float) -> OperatingP
     op = snapshot(sampled, res, t)
     d = op.as_dict()
     d[f"{AD}.x_lp"] = d["ring.speed"]  # the high-pass output is 0 at the point
-    x = [d[n] if n in d else float(res.at(n[:-len(".delay.x")] + ".sampled", t)) for n in cont.x_names]
+    x = np.array([d[n] if n in d else float(res.at(n[: -len(".delay.x")] + ".sampled", t)) for n in cont.x_names])
     p = np.array([d.get(n, v) for n, v in zip(cont.p_names, cont.p_default)])
-    u = [d[n] for n in cont.u_names]
-    return OperatingPoint(t, x, [], p, u, cont.x_names, cont.z_names, cont.p_names, cont.u_names, f"snapshot t={t:g} s")
+    u = np.array([d[n] for n in cont.u_names])
+    names = (tuple(cont.x_names), tuple(cont.z_names), tuple(cont.p_names), tuple(cont.u_names))
+    return OperatingPoint(t, x, np.zeros(0), p, u, *names, f"snapshot t={t:g} s")
 
 
 def run(problem: StartupProblem, params: dict, t_end: float, fs: float = 16e3, progress=None):
     """The sampled start-up with active damping (``params``: K, f_hp), all digital controllers sampled."""
     sysad = active_damping_system(problem)
-    chans = problem.recorded_channels("dynamic") + [f"{AD}.damping_torque", "*.hold_*.sampled", "pmsm.machine.i_d",
-                                                    "pmsm.machine.i_q", "im.machine.i_d", "im.machine.i_q"]
-    return simulate(sysad, t_end, fs, solver=problem.solver(), params=params, channels=chans, progress=progress,
-                    meta={"problem": "kinelectric-active-damping", "gear": "dynamic"})
+    base = problem.recorded_channels("dynamic")
+    extra = [f"{AD}.damping_torque", "*.hold_*.sampled", "pmsm.machine.i_d", "pmsm.machine.i_q"]
+    extra += ["im.machine.i_d", "im.machine.i_q"]
+    chans = None if base is None else base + extra  # None: the problem records every channel
+    return simulate(
+        sysad,
+        t_end,
+        fs,
+        solver=problem.solver(),
+        params=params,
+        channels=chans,
+        progress=progress,
+        meta={"problem": "kinelectric-active-damping", "gear": "dynamic"},
+    )
 
 
 # --------------------------------------------------------------------------- the NLP
@@ -132,20 +152,30 @@ def tune(problem: StartupProblem, res, settings: TuningSettings = TuningSettings
         m = symbolic_linear_model(cont, op, {K_NAME: K, F_NAME: F}, stiffness=s.stiffness)
         fA = ca.Function("A", [K, F], [m.A])
         models.append(lambda th, fA=fA: fA(th[K_NAME], th[F_NAME]))
-        g = linearize(cont, op.with_values({K_NAME: s.K[0], F_NAME: s.f_hp[0]}), outputs=[], stiffness=s.stiffness).gear_mode(WHEELS)
+        g = linearize(
+            cont, op.with_values({K_NAME: s.K[0], F_NAME: s.f_hp[0]}), outputs=[], stiffness=s.stiffness
+        ).gear_mode(WHEELS)
         targets.append(g.eigenvalue)
         before.append(g)
-    result = tune_mode_damping(models, {K_NAME: s.K[0], F_NAME: s.f_hp[0]},
-                               {K_NAME: s.K[1:], F_NAME: s.f_hp[1:]}, targets, zeta_min=s.zeta_min,
-                               objective=lambda th: (th[K_NAME] / s.K[2]) ** 2, max_outer=s.max_outer,
-                               print_level=print_level)
+    result = tune_mode_damping(
+        models,
+        {K_NAME: s.K[0], F_NAME: s.f_hp[0]},
+        {K_NAME: s.K[1:], F_NAME: s.f_hp[1:]},
+        targets,
+        zeta_min=s.zeta_min,
+        objective=lambda th: (th[K_NAME] / s.K[2]) ** 2,
+        max_outer=s.max_outer,
+        print_level=print_level,
+    )
     return result, cont, ops, before
 
 
 # --------------------------------------------------------------------------- study + report
 def _max_currents(res):
-    return (float(np.max(np.hypot(res["pmsm.machine.i_d"], res["pmsm.machine.i_q"]))),
-            float(np.max(np.hypot(res["im.machine.i_d"], res["im.machine.i_q"]))))
+    return (
+        float(np.max(np.hypot(res["pmsm.machine.i_d"], res["pmsm.machine.i_q"]))),
+        float(np.max(np.hypot(res["im.machine.i_d"], res["im.machine.i_q"]))),
+    )
 
 
 def study(out_dir=None, *, settings: TuningSettings = TuningSettings(), print_level: int = 5, log=print) -> dict:
@@ -160,16 +190,20 @@ def study(out_dir=None, *, settings: TuningSettings = TuningSettings(), print_le
     t0 = time.perf_counter()
     result, cont, ops, before = tune(problem, res0, s, print_level=print_level)
     solve_time = time.perf_counter() - t0
-    log(f"tuned: K = {result.theta[K_NAME]:.4g} N m s/rad, f_hp = {result.theta[F_NAME]:.4g} Hz, "
-        f"{result.outer_iterations} outer / {result.ipopt_iterations} IPOPT iterations, {solve_time:.1f} s")
+    log(
+        f"tuned: K = {result.theta[K_NAME]:.4g} N m s/rad, f_hp = {result.theta[F_NAME]:.4g} Hz, "
+        f"{result.outer_iterations} outer / {result.ipopt_iterations} IPOPT iterations, {solve_time:.1f} s"
+    )
     log(f"tuned start-up, {s.t_end:g} s ...")
     res1 = run(problem, dict(result.theta), s.t_end, s.fs)
     osc0, osc1 = carrier_oscillation(res0), carrier_oscillation(res1)
     sum0, sum1 = problem.run_summary(res0), problem.run_summary(res1)
     i0, i1 = _max_currents(res0), _max_currents(res1)
     summary = {
-        "K_Nms_per_rad": result.theta[K_NAME], "f_hp_Hz": result.theta[F_NAME],
-        "zeta_min": s.zeta_min, "operating_points_s": list(s.times),
+        "K_Nms_per_rad": result.theta[K_NAME],
+        "f_hp_Hz": result.theta[F_NAME],
+        "zeta_min": s.zeta_min,
+        "operating_points_s": list(s.times),
         "gear_mode_damping_before": [m.damping_ratio for m in before],
         "gear_mode_damping_after": result.zeta,
         "gear_mode_frequency_Hz_before": [m.frequency_Hz for m in before],
@@ -178,16 +212,23 @@ def study(out_dir=None, *, settings: TuningSettings = TuningSettings(), print_le
         "gear_mode_damping_min_after": min(result.zeta),
         "carrier_torque_p2p_peak_before_Nm": osc0["carrier_torque_Nm_p2p_max"],
         "carrier_torque_p2p_peak_after_Nm": osc1["carrier_torque_Nm_p2p_max"],
-        "resonance_time_before_s": osc0["resonance_time_s"], "resonance_time_after_s": osc1["resonance_time_s"],
+        "resonance_time_before_s": osc0["resonance_time_s"],
+        "resonance_time_after_s": osc1["resonance_time_s"],
         "reduction_dB": 20 * math.log10(osc0["carrier_torque_Nm_p2p_max"] / osc1["carrier_torque_Nm_p2p_max"]),
-        "overshoot_pct": sum1["overshoot_pct"], "overshoot_pct_before": sum0["overshoot_pct"],
-        "pmsm_current_A_max_before": i0[0], "pmsm_current_A_max_after": i1[0],
-        "im_current_A_max_before": i0[1], "im_current_A_max_after": i1[1],
+        "overshoot_pct": sum1["overshoot_pct"],
+        "overshoot_pct_before": sum0["overshoot_pct"],
+        "pmsm_current_A_max_before": i0[0],
+        "pmsm_current_A_max_after": i1[0],
+        "im_current_A_max_before": i0[1],
+        "im_current_A_max_after": i1[1],
         "im_current_limit_A": problem.settings.im.current_max,
         "damping_torque_Nm_max": float(np.max(np.abs(res1[f"{AD}.damping_torque"]))),
-        "ipopt_status": result.status, "outer_iterations": result.outer_iterations,
-        "ipopt_iterations": result.ipopt_iterations, "solve_time_s": solve_time,
-        "active_constraints": result.active, "settings": asdict(s),
+        "ipopt_status": result.status,
+        "outer_iterations": result.outer_iterations,
+        "ipopt_iterations": result.ipopt_iterations,
+        "solve_time_s": solve_time,
+        "active_constraints": result.active,
+        "settings": asdict(s),
     }
     files = _figures(out, cont, ops, res0, res1, result, before, s.zeta_min)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
@@ -233,7 +274,9 @@ def _figures(out, cont, ops, res0, res1, result, before, zeta_min):
     fig, ax = plt.subplots(figsize=(7, 3.5))
     op = ops[min(2, len(ops) - 1)]
     for vals, lab in (({K_NAME: 0.0}, "untuned"), (dict(result.theta), "tuned")):
-        lm = linearize(cont, op.with_values(vals), inputs=["ring.torque"], outputs=["carrier.torque"], stiffness="mesh-average")
+        lm = linearize(
+            cont, op.with_values(vals), inputs=["ring.torque"], outputs=["carrier.torque"], stiffness="mesh-average"
+        )
         fr = frequency_response(lm, "ring.torque", "carrier.torque", f)
         ax.semilogy(f, fr.magnitude, label=lab)
     ax.set_xlabel("frequency in Hz")
@@ -249,15 +292,21 @@ def _figures(out, cont, ops, res0, res1, result, before, zeta_min):
 def _readme(s: dict) -> str:
     rows = "\n".join(
         f"| {t:g} | {fb:.0f} | {zb:.4f} | {fa:.0f} | {za:.4f} |"
-        for t, fb, zb, fa, za in zip(s["operating_points_s"], s["gear_mode_frequency_Hz_before"], s["gear_mode_damping_before"],
-                                     s["gear_mode_frequency_Hz_after"], s["gear_mode_damping_after"]))
+        for t, fb, zb, fa, za in zip(
+            s["operating_points_s"],
+            s["gear_mode_frequency_Hz_before"],
+            s["gear_mode_damping_before"],
+            s["gear_mode_frequency_Hz_after"],
+            s["gear_mode_damping_after"],
+        )
+    )
     return f"""# kinelectric-active-damping: tuning the PMSM torque control to damp the gear mode
 
 Generated by `workbench tune kinelectric-active-damping`; do not edit by hand.
 
 The NLP (module docstring of `problems/kinelectric/tuning.py`): minimise (K/K_max)^2 over the active-damping gain K
 and the high-pass corner f_hp of the speed feedback on the PMSM torque reference, subject to a gear-mode damping
-ratio >= {s['zeta_min']:g} at t = {', '.join(f'{t:g}' for t in s['operating_points_s'])} s of the start-up (linearised,
+ratio >= {s["zeta_min"]:g} at t = {", ".join(f"{t:g}" for t in s["operating_points_s"])} s of the start-up (linearised,
 mesh-averaged stiffness, sample-and-hold as a Pade delay of 1.5 samples) and bounds on K and f_hp. Derivatives from
 CasADi, IPOPT by sequential modal projection (`linearize.modal_tuning`). Speed overshoot and currents are checked in
 the transient re-run below, not constrained in the NLP.
@@ -266,11 +315,11 @@ the transient re-run below, not constrained in the NLP.
 
 | | value |
 |---|---|
-| K | {s['K_Nms_per_rad']:.4g} N m s/rad |
-| f_hp | {s['f_hp_Hz']:.4g} Hz |
-| IPOPT status | {s['ipopt_status']} ({s['outer_iterations']} outer, {s['ipopt_iterations']} IPOPT iterations) |
-| solve time | {s['solve_time_s']:.1f} s |
-| active constraints | {', '.join(s['active_constraints']) or 'none'} |
+| K | {s["K_Nms_per_rad"]:.4g} N m s/rad |
+| f_hp | {s["f_hp_Hz"]:.4g} Hz |
+| IPOPT status | {s["ipopt_status"]} ({s["outer_iterations"]} outer, {s["ipopt_iterations"]} IPOPT iterations) |
+| solve time | {s["solve_time_s"]:.1f} s |
+| active constraints | {", ".join(s["active_constraints"]) or "none"} |
 
 | t [s] | f0 before [Hz] | damping before | f0 after [Hz] | damping after |
 |---|---|---|---|---|
@@ -280,12 +329,12 @@ the transient re-run below, not constrained in the NLP.
 
 | | untuned | tuned |
 |---|---|---|
-| largest carrier-torque peak-to-peak [N m] | {s['carrier_torque_p2p_peak_before_Nm']:.3g} (t = {s['resonance_time_before_s']:.3g} s) | {s['carrier_torque_p2p_peak_after_Nm']:.3g} (t = {s['resonance_time_after_s']:.3g} s) |
-| reduction | | {s['reduction_dB']:.1f} dB |
-| speed overshoot [%] | {s['overshoot_pct_before']:.2f} | {s['overshoot_pct']:.2f} |
-| PMSM current max [A] | {s['pmsm_current_A_max_before']:.0f} | {s['pmsm_current_A_max_after']:.0f} |
-| IM current max [A] (limit {s['im_current_limit_A']:.0f}) | {s['im_current_A_max_before']:.0f} | {s['im_current_A_max_after']:.0f} |
-| active-damping torque max [N m] | 0 | {s['damping_torque_Nm_max']:.3g} |
+| largest carrier-torque peak-to-peak [N m] | {s["carrier_torque_p2p_peak_before_Nm"]:.3g} (t = {s["resonance_time_before_s"]:.3g} s) | {s["carrier_torque_p2p_peak_after_Nm"]:.3g} (t = {s["resonance_time_after_s"]:.3g} s) |
+| reduction | | {s["reduction_dB"]:.1f} dB |
+| speed overshoot [%] | {s["overshoot_pct_before"]:.2f} | {s["overshoot_pct"]:.2f} |
+| PMSM current max [A] | {s["pmsm_current_A_max_before"]:.0f} | {s["pmsm_current_A_max_after"]:.0f} |
+| IM current max [A] (limit {s["im_current_limit_A"]:.0f}) | {s["im_current_A_max_before"]:.0f} | {s["im_current_A_max_after"]:.0f} |
+| active-damping torque max [N m] | 0 | {s["damping_torque_Nm_max"]:.3g} |
 
 Inputs are the synthetic ones of the start-up (PMSM maps, IM parameters, ISO stiffness with its scale fitted to
 468 Hz at t = 0.2 s); the damping factor D = 0.05 is the paper's. The tuned gains are a prediction for that model,

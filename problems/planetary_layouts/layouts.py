@@ -29,9 +29,12 @@ Checks per case (``summary.json``):
   dissipated; relative to the energy put in. The integrals are states of the
   run (so to the solver's tolerance). It checks that the torques the gear
   applies to all bodies, the planets' orbit mass on the carrier included,
-  are consistent with the mesh forces and the kinematics. The meshes'
-  elastic energy and damping work are reported beside (the mesh element's
-  own energy balance is tests/workbench/test_dynamic_gear.py's).
+  are consistent with the mesh forces and the kinematics. The meshes take
+  about a thousandth of the energy put in, so this balance does not check
+  the meshes' own account (work = change of elastic energy − work of the
+  changing stiffness + damping work); tests/workbench/test_dynamic_gear.py
+  and test_mesh_stiffness.py do. Their elastic energy and damping work are
+  reported beside.
 * ``static_torque_rel_err``: at the end, the gear's torques on the members
   against the static ratios ``T_s : T_r : T_c = 1 : z_r/z_s : −(1 + z_r/z_s)``
   (exact for an ideal gear at constant speed; the dynamic gear's, averaged
@@ -47,15 +50,20 @@ from __future__ import annotations
 
 import itertools
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
 from workbench.components.gear_geometry import planetary_pairs
 from workbench.components.mechanics import Damper, Fixed, Inertia, TorqueRamp
-from workbench.components.planetary import MEMBERS, DynamicPlanetaryGear, IdealPlanetaryGear, planet_names, stationary_ratio
+from workbench.components.planetary import (
+    MEMBERS,
+    DynamicPlanetaryGear,
+    IdealPlanetaryGear,
+    planet_names,
+)
 from workbench.control.basic import Integrator
 from workbench.errors import InputError
 from workbench.maps.mesh_stiffness import generate_mesh_stiffness
@@ -114,7 +122,7 @@ def parse_case(case: str) -> tuple[str, str, int]:
     if case not in CASES:
         raise InputError("case", f"unknown case '{case}'; valid cases are: {', '.join(CASES)}")
     held, gear, n = case.split("/")
-    return held[len("held-"):], gear, int(n.split("-")[0])
+    return held[len("held-") :], gear, int(n.split("-")[0])
 
 
 def static_ratios(s: LayoutSet) -> dict:
@@ -123,42 +131,77 @@ def static_ratios(s: LayoutSet) -> dict:
     return {"sun": 1.0, "ring": k, "carrier": -(1.0 + k)}
 
 
-def referred_inertia(s: LayoutSet, held: str, n: int) -> float:
-    """Inertia of the rigid gear train referred to the braked member, kg m² (planets' spin and orbit included).
-
-    With a held member the speeds follow from the Willis relation for a unit
-    output speed; with none held, from a rigid rotation of the whole set.
-    """
-    out = OUTPUT[held]
-    w = {"sun": 1.0, "ring": 1.0, "carrier": 1.0}
-    if held != "none":
-        i0 = stationary_ratio(s.z_sun, s.z_ring)
-        w[held] = 0.0
-        free = next(m for m in MEMBERS if m not in (held, out))
-        # (w_s - w_c) = i0 (w_r - w_c) with w_held = 0 and w_out = 1, solved for the third member
-        w[out] = 1.0
-        if free == "sun":
-            w["sun"] = w["carrier"] + i0 * (w["ring"] - w["carrier"])
-        elif free == "ring":
-            w["ring"] = w["carrier"] + (w["sun"] - w["carrier"]) / i0
-        else:
-            w["carrier"] = (w["sun"] - i0 * w["ring"]) / (1.0 - i0)
+def kinetic_form(s: LayoutSet, n: int, w: dict) -> float:
+    """``2 E_kin`` (kg m² rad²/s²) of the rigid gear train at member speeds ``w`` (planets' spin and orbit included)."""
     w_planet = w["carrier"] - s.z_sun / s.z_planet * (w["sun"] - w["carrier"])
     sp, _ = planetary_pairs(s.z_sun, s.z_planet, s.z_ring, s.m_n, s.alpha_n, s.beta, s.face_width)
     J = sum(s.J[m] * w[m] ** 2 for m in MEMBERS)
     return J + n * (s.J_planet * w_planet**2 + s.m_planet * sp.working_centre_distance**2 * w["carrier"] ** 2)
 
 
+def referred_inertia(s: LayoutSet, held: str, n: int) -> float:
+    """Inertia the brake sees at the output member, kg m² (planets' spin and orbit included).
+
+    With a held member the train has one degree of freedom: the speeds follow
+    from the Willis relation for a unit output speed. With none held it has
+    two, the carrier speed q1 and the sun's speed relative to it q2; the drive
+    torques in the static ratio put no generalised force on q2, so q2 follows
+    q1 through the inertia coupling alone and the carrier sees the Schur
+    complement ``M11 − M12² / M22`` of the train's mass matrix.
+    """
+    out = OUTPUT[held]
+    i0 = -s.z_ring / s.z_sun  # the Willis ratio from the tooth numbers (not the component's own)
+    if held == "none":
+        rigid = {"sun": 1.0, "ring": 1.0, "carrier": 1.0}  # q1: the whole set turning with the carrier
+        relative = {"sun": 1.0, "ring": 1.0 / i0, "carrier": 0.0}  # q2: the Willis motion with the carrier still
+        both = {m: rigid[m] + relative[m] for m in MEMBERS}
+        M11, M22 = kinetic_form(s, n, rigid), kinetic_form(s, n, relative)
+        M12 = 0.5 * (kinetic_form(s, n, both) - M11 - M22)
+        return M11 - M12**2 / M22
+    w = {"sun": 1.0, "ring": 1.0, "carrier": 1.0, held: 0.0}
+    free = next(m for m in MEMBERS if m not in (held, out))
+    # (w_s - w_c) = i0 (w_r - w_c) with w_held = 0 and w_out = 1, solved for the third member
+    if free == "sun":
+        w["sun"] = w["carrier"] + i0 * (w["ring"] - w["carrier"])
+    elif free == "ring":
+        w["ring"] = w["carrier"] + (w["sun"] - w["carrier"]) / i0
+    else:
+        w["carrier"] = (w["sun"] - i0 * w["ring"]) / (1.0 - i0)
+    return kinetic_form(s, n, w)
+
+
 def build(s: LayoutSet, held: str, gear: str, n: int) -> System:
     """The system of one case (module docstring)."""
+    g: IdealPlanetaryGear | DynamicPlanetaryGear
     if gear == "ideal":
-        g = IdealPlanetaryGear("gear", s.z_sun, s.z_planet, s.z_ring, n, m_n=s.m_n, beta=s.beta, J_planet=s.J_planet,
-                               m_planet=s.m_planet, planet_angle_scale=10.0, planet_speed_scale=100.0)
+        g = IdealPlanetaryGear(
+            "gear",
+            s.z_sun,
+            s.z_planet,
+            s.z_ring,
+            n,
+            m_n=s.m_n,
+            beta=s.beta,
+            J_planet=s.J_planet,
+            m_planet=s.m_planet,
+            planet_angle_scale=10.0,
+            planet_speed_scale=100.0,
+        )
     else:
         sp, rp = planetary_pairs(s.z_sun, s.z_planet, s.z_ring, s.m_n, s.alpha_n, s.beta, s.face_width)
         tables = [generate_mesh_stiffness(pair, s.stiffness_loads, n_angle=32) for pair in (sp, rp)]
-        g = DynamicPlanetaryGear("gear", sp, rp, n, *tables, J_planet=s.J_planet, m_planet=s.m_planet, D=s.D,
-                                 planet_angle_scale=10.0, planet_speed_scale=100.0)
+        g = DynamicPlanetaryGear(
+            "gear",
+            sp,
+            rp,
+            n,
+            *tables,
+            J_planet=s.J_planet,
+            m_planet=s.m_planet,
+            D=s.D,
+            planet_angle_scale=10.0,
+            planet_speed_scale=100.0,
+        )
     free = [m for m in MEMBERS if m != held]
     blocks: list = [g, Fixed("ground")]
     conns = [("ground.flange", "brake.b")]
@@ -177,7 +220,7 @@ def build(s: LayoutSet, held: str, gear: str, n: int) -> System:
     conns += [("brake.a", f"{out}.flange"), ("brake.power", "energy.brake.u")]
     scale = 100.0  # J, about the energy of the run
     blocks += [Integrator("energy.drives", scale=scale), Integrator("energy.brake", scale=scale)]
-    if gear == "dynamic":
+    if isinstance(g, DynamicPlanetaryGear):
         blocks += [Integrator("energy.meshes", scale=scale), Integrator("energy.damping", scale=scale)]
         for mesh in g.meshes:
             conns += [(f"{mesh}.power", "energy.meshes.u"), (f"{mesh}.damping_power", "energy.damping.u")]
@@ -201,7 +244,7 @@ def speeds(res: Results) -> dict:
 def checks(s: LayoutSet, held: str, gear: str, n: int, res: Results, r_carrier: float) -> dict:
     """The case's checks (module docstring)."""
     w = speeds(res)
-    i0 = stationary_ratio(s.z_sun, s.z_ring)
+    i0 = -s.z_ring / s.z_sun  # the Willis ratio from the tooth numbers (not the component's own)
     resid = (w["sun"] - w["carrier"]) - i0 * (w["ring"] - w["carrier"])
     rel = w["sun"] - w["carrier"]
     if gear == "ideal":
@@ -216,16 +259,25 @@ def checks(s: LayoutSet, held: str, gear: str, n: int, res: Results, r_carrier: 
     balance = abs(W_in - float(E_kin[-1] - E_kin[0]) - W_meshes - float(res["energy.brake.y"][-1])) / W_in
     extra = {}
     if gear == "dynamic":
-        V = sum(res[f"gear.{side}{k + 1}.elastic_energy"] for k in range(n) for side in ("sp", "rp"))
-        extra = {"mesh_energy_J": W_meshes, "mesh_elastic_energy_J": float(V[-1]),
-                 "mesh_damping_work_J": float(res["energy.damping.y"][-1])}
+        V = np.sum([res[f"gear.{side}{k + 1}.elastic_energy"] for k in range(n) for side in ("sp", "rp")], axis=0)
+        extra = {
+            "mesh_energy_J": W_meshes,
+            "mesh_elastic_energy_J": float(V[-1]),
+            "mesh_damping_work_J": float(res["energy.damping.y"][-1]),
+        }
     ratios = static_ratios(s)
     last = res.t >= res.t[-1] - 0.1 if gear == "dynamic" else res.t >= res.t[-1]
     T = {m: float(np.mean(res[f"gear.{m}_torque"][last])) for m in MEMBERS}
     static = max(abs(T[m] / T["sun"] / ratios[m] - 1.0) for m in ("ring", "carrier"))
-    return {"willis_rel_err": willis, "willis_metric": "max over the run" if gear == "ideal" else "mean, second half",
-            "power_balance_rel": float(balance), "energy_in_J": W_in, "static_torque_rel_err": float(static),
-            "output_speed_rad_s": float(w[OUTPUT[held]][-1]), **extra}
+    return {
+        "willis_rel_err": willis,
+        "willis_metric": "max over the run" if gear == "ideal" else "mean, second half",
+        "power_balance_rel": float(balance),
+        "energy_in_J": W_in,
+        "static_torque_rel_err": float(static),
+        "output_speed_rad_s": float(w[OUTPUT[held]][-1]),
+        **extra,
+    }
 
 
 @dataclass
@@ -234,29 +286,42 @@ class PlanetaryLayoutsProblem:
 
     layouts: LayoutSet = field(default_factory=LayoutSet)
     name: str = "planetary-layouts"
-    description: str = ("every planetary layout (held carrier/ring/sun/none x ideal/dynamic gear x 3/4/5 planets) "
-                        "under a short load case: Willis, power balance, static torque ratios")
+    description: str = (
+        "every planetary layout (held carrier/ring/sun/none x ideal/dynamic gear x 3/4/5 planets) "
+        "under a short load case: Willis, power balance, static torque ratios"
+    )
     cases: tuple[str, ...] = CASES
     t_end: float = 0.5
     fs: float = 2000.0
     solvers: tuple[str, ...] = ("cvodes", "idas")
 
     def solver(self, name: str | None = None, **settings) -> BackendOptions:
-        """CVODES (default) or IDAS at rtol = atol = 1e-8. The checks' margins at that tolerance: Willis 1e-14
-        (ideal) and 4e-7 (dynamic), energy 4e-8, static ratios 3e-11 (ring held, 4 planets)."""
+        """CVODES (default) or IDAS at rtol = atol = 1e-8 (the checks' values at that tolerance are in
+        reports/planetary-layouts/)."""
         defaults = {"cvodes": CVODES(rtol=1e-8, atol=1e-8), "idas": IDAS(rtol=1e-8, atol=1e-8)}
         return choose_solver(defaults, name, self.name, **settings)
 
-    def run(self, case: str, *, t_end: float | None = None, fs: float | None = None,
-            solver: BackendOptions | None = None, progress: Callable[[float, float], None] | None = None) -> Results:
+    def run(
+        self,
+        case: str,
+        *,
+        t_end: float | None = None,
+        fs: float | None = None,
+        solver: BackendOptions | None = None,
+        progress: Callable[[float, float], None] | None = None,
+    ) -> Results:
         held, gear, n = parse_case(case)
         t0 = time.perf_counter()
         system = build(self.layouts, held, gear, n)
         build_s = time.perf_counter() - t0
-        res = simulate(system, self.t_end if t_end is None else t_end, self.fs if fs is None else fs,
-                       solver=solver or self.solver(), progress=progress,
-                       meta={"problem": self.name, "case": case, "held": held, "gear": gear, "planets": n,
-                             "build_s": build_s})
+        res = simulate(
+            system,
+            self.t_end if t_end is None else t_end,
+            self.fs if fs is None else fs,
+            solver=solver or self.solver(),
+            progress=progress,
+            meta={"problem": self.name, "case": case, "held": held, "gear": gear, "planets": n, "build_s": build_s},
+        )
         return res
 
     def summary(self, runs: dict[str, Results]) -> dict:
@@ -266,8 +331,16 @@ class PlanetaryLayoutsProblem:
         out = []
         for case, res in runs.items():
             held, gear, n = parse_case(case)
-            out.append({"held": held, "gear": gear, "planets": n, "build_s": float(res.meta["build_s"]),
-                        "run_s": float(res.meta["stats"]["wall_time_s"]), **checks(s, held, gear, n, res, r_c)})
+            out.append(
+                {
+                    "held": held,
+                    "gear": gear,
+                    "planets": n,
+                    "build_s": float(res.meta["build_s"]),
+                    "run_s": float(res.meta["stats"]["wall_time_s"]),
+                    **checks(s, held, gear, n, res, r_c),
+                }
+            )
         return {"layouts": out}
 
     def report(self, runs: dict[str, Results], summary: dict, out_dir: Path) -> list[Path]:

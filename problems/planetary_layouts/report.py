@@ -4,22 +4,28 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 from workbench.plots.timeseries import figure, save_figure
 from workbench.results import Results
 
-LIMITS = {"willis_ideal": 1e-9, "willis_dynamic": 1e-3, "power_balance": 1e-5, "static_ideal": 1e-6, "build_s": 5.0}
+LIMITS = {
+    "willis_ideal": 1e-9,
+    "willis_dynamic": 1e-3,
+    "power_balance": 1e-5,
+    "static_ideal": 1e-6,
+    "build_s": 5.0,
+}
 """What each check must stay within (the engine redesign's acceptance)."""
 
 
 def verdicts(entry: dict) -> dict:
     """Which of the checks hold for one layout (``True``/``False``; None where a check does not apply)."""
     ideal = entry["gear"] == "ideal"
-    return {"willis": entry["willis_rel_err"] <= LIMITS["willis_ideal" if ideal else "willis_dynamic"],
-            "power_balance": entry["power_balance_rel"] <= LIMITS["power_balance"],
-            "static_torque": entry["static_torque_rel_err"] <= LIMITS["static_ideal"] if ideal else None,
-            "build": entry["build_s"] <= LIMITS["build_s"]}
+    return {
+        "willis": entry["willis_rel_err"] <= LIMITS["willis_ideal" if ideal else "willis_dynamic"],
+        "power_balance": entry["power_balance_rel"] <= LIMITS["power_balance"],
+        "static_torque": entry["static_torque_rel_err"] <= LIMITS["static_ideal"] if ideal else None,
+        "build": entry["build_s"] <= LIMITS["build_s"],
+    }
 
 
 def write_report(problem, runs: dict[str, Results], summary: dict, out_dir: Path) -> list[Path]:
@@ -46,9 +52,11 @@ def write_report(problem, runs: dict[str, Results], summary: dict, out_dir: Path
         v = verdicts(e)
         if not all(x for x in v.values() if x is not None):
             failed.append(f"{e['held']}/{e['gear']}/{e['planets']}")
-        rows.append(f"| {e['held']} | {e['gear']} | {e['planets']} | {e['build_s']:.2f} | {e['run_s']:.1f} | "
-                    f"{e['willis_rel_err']:.2e} | {e['power_balance_rel']:.2e} | {e['static_torque_rel_err']:.2e} | "
-                    f"{e['output_speed_rad_s']:.2f} |")
+        rows.append(
+            f"| {e['held']} | {e['gear']} | {e['planets']} | {e['build_s']:.2f} | {e['run_s']:.1f} | "
+            f"{e['willis_rel_err']:.2e} | {e['power_balance_rel']:.2e} | "
+            f"{e['static_torque_rel_err']:.2e} | {e['output_speed_rad_s']:.2f} |"
+        )
     s = problem.layouts
     n_all = len(summary["layouts"])
     lines = [
@@ -78,8 +86,13 @@ def write_report(problem, runs: dict[str, Results], summary: dict, out_dir: Path
     ]
     if written:
         lines += ["![speeds](speeds.png)", ""]
-    lines += ["## Files", "", "- `summary.json`: the entries of the table (`{\"layouts\": [...]}`).",
-              "- `results.h5`: every run, one HDF5 group per case (not kept in git).", ""]
+    lines += [
+        "## Files",
+        "",
+        '- `summary.json`: the entries of the table (`{"layouts": [...]}`).',
+        "- `results.h5`: every run, one HDF5 group per case (not kept in git).",
+        "",
+    ]
     path = out_dir / "README.md"
     path.write_text("\n".join(lines))
     written.append(path)

@@ -9,8 +9,8 @@ import math
 
 import numpy as np
 import pytest
-
 from builders import J_RING, J_SUN, flat_table, planetary
+
 from linearize.identification import FitError, fit_parameters, load_record
 from workbench import IDAS, InputError, simulate
 from workbench.components.mechanics import Inertia
@@ -23,10 +23,15 @@ X0 = {"gear.sp1.deflection": 1e-6}
 def decay(tmp_path_factory):
     """System, mesh names and the noisy free-decay record written to CSV and read back."""
     c = 5.0e7
-    sys_, gear = planetary(Inertia("sun", J_SUN, angle_scale=1.0, speed_scale=1.0),
-                           Inertia("ring", J_RING, angle_scale=1.0, speed_scale=1.0),
-                           table_sp=flat_table(c), table_rp=flat_table(c), D=D_TRUE, backlash=0.0,
-                           energy_outputs=False)
+    sys_, gear = planetary(
+        Inertia("sun", J_SUN, angle_scale=1.0, speed_scale=1.0),
+        Inertia("ring", J_RING, angle_scale=1.0, speed_scale=1.0),
+        table_sp=flat_table(c),
+        table_rp=flat_table(c),
+        D=D_TRUE,
+        backlash=0.0,
+        energy_outputs=False,
+    )
     r = simulate(sys_, T_END, FS, x0=X0, solver=IDAS(rtol=1e-9, atol=1e-10))
     y = r["carrier.torque"]
     rms = float(np.sqrt(np.mean(y**2)))
@@ -46,9 +51,11 @@ def test_fit_recovers_the_mesh_damping(decay):
     # residual at the noise floor: about the 2 % noise, not more
     assert fit.relative_residual == pytest.approx(NOISE, rel=0.2)
     assert fit.at_bound == [] and fit.iterations < 50 and fit.solve_time < 20.0
-    print(f"\nD true {D_TRUE}, fitted {fit.values['D']:.5f} ({100 * (fit.values['D'] / D_TRUE - 1):+.2f} %), "
-          f"noise {100 * NOISE:g} % of RMS {rms:.3g} N m, residual RMS {fit.residual_rms:.4g} N m "
-          f"({100 * fit.relative_residual:.2f} %), {fit.iterations} iterations, {fit.solve_time:.2f} s, {fit.status}")
+    print(
+        f"\nD true {D_TRUE}, fitted {fit.values['D']:.5f} ({100 * (fit.values['D'] / D_TRUE - 1):+.2f} %), "
+        f"noise {100 * NOISE:g} % of RMS {rms:.3g} N m, residual RMS {fit.residual_rms:.4g} N m "
+        f"({100 * fit.relative_residual:.2f} %), {fit.iterations} iterations, {fit.solve_time:.2f} s, {fit.status}"
+    )
 
 
 def test_tie_argument_is_the_same_as_a_names_list(decay):
@@ -125,6 +132,8 @@ def test_bounds_that_exclude_the_solution_and_ipopt_failure(decay):
     assert fit.at_bound == ["D"] and fit.values["D"] == pytest.approx(0.2, rel=1e-4)
     assert fit.relative_residual > 5 * NOISE
     with pytest.raises(FitError) as e:
-        fit_parameters(sys_, t, x, "carrier.torque", {"D": (0.5, 1e-4, 1.0, names)}, x0=X0, ipopt_options={"max_iter": 1})
+        fit_parameters(
+            sys_, t, x, "carrier.torque", {"D": (0.5, 1e-4, 1.0, names)}, x0=X0, ipopt_options={"max_iter": 1}
+        )
     assert e.value.status == "Maximum_Iterations_Exceeded" and "Maximum_Iterations_Exceeded" in str(e.value)
     assert e.value.result.iterations == 1

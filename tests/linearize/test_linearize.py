@@ -44,8 +44,11 @@ J1, J2, K, C = 0.02, 0.05, 1.0e4, 0.5
 
 def two_inertia():
     b1, b2 = Inertia("b1", J1, angle_scale=1.0, speed_scale=10.0), Inertia("b2", J2, angle_scale=1.0, speed_scale=10.0)
-    return System([b1, b2, SpringDamper("spring", c=K, d=C)], [("b1.flange", "spring.a"), ("spring.b", "b2.flange")],
-                  name="two-inertia")
+    return System(
+        [b1, b2, SpringDamper("spring", c=K, d=C)],
+        [("b1.flange", "spring.a"), ("spring.b", "b2.flange")],
+        name="two-inertia",
+    )
 
 
 # ----------------------------------------------------------------- closed forms
@@ -77,11 +80,23 @@ def test_free_free_two_inertia_matches_closed_form():
 def test_geared_two_inertia_matches_referred_inertia():
     """Ideal planetary (carrier held) with a spring from the ring to ground: f = sqrt(k / J_ref,ring) / 2 pi."""
     k = 2.0e4
-    sun, ring = Inertia("sun", J_SUN, angle_scale=1.0, speed_scale=10.0), Inertia("ring", J_RING, angle_scale=1.0, speed_scale=10.0)
-    gear = IdealPlanetaryGear("gear", 19, 38, 95, 3, m_n=1e-3, J_planet=J_PLANET, planet_angle_scale=1.0, planet_speed_scale=10.0)
-    sys_ = System([sun, ring, MotionTarget("carrier", J_CARRIER), Fixed("ground"), gear, SpringDamper("spring", c=k)],
-                  [("sun.flange", "gear.sun"), ("ring.flange", "gear.ring"), ("carrier.flange", "gear.carrier"),
-                   ("ring.flange", "spring.a"), ("spring.b", "ground.flange")])
+    sun, ring = (
+        Inertia("sun", J_SUN, angle_scale=1.0, speed_scale=10.0),
+        Inertia("ring", J_RING, angle_scale=1.0, speed_scale=10.0),
+    )
+    gear = IdealPlanetaryGear(
+        "gear", 19, 38, 95, 3, m_n=1e-3, J_planet=J_PLANET, planet_angle_scale=1.0, planet_speed_scale=10.0
+    )
+    sys_ = System(
+        [sun, ring, MotionTarget("carrier", J_CARRIER), Fixed("ground"), gear, SpringDamper("spring", c=k)],
+        [
+            ("sun.flange", "gear.sun"),
+            ("ring.flange", "gear.ring"),
+            ("carrier.flange", "gear.carrier"),
+            ("ring.flange", "spring.a"),
+            ("spring.b", "ground.flange"),
+        ],
+    )
     assert sys_.z.numel() == 4  # constraint forces, eliminated by the linearisation
     model = linearize(sys_, operating_point(sys_), outputs=["ring.speed", "gear.sun_torque"])
     J_ref = J_RING + J_SUN * (95 / 19) ** 2 + 3 * J_PLANET * (95 / 38) ** 2
@@ -99,18 +114,47 @@ def test_geared_two_inertia_matches_referred_inertia():
 
 
 def planetary(table_sp, table_rp, **gear_options):
-    gear = DynamicPlanetaryGear("gear", SP, RP, 3, table_sp, table_rp, J_planet=J_PLANET, m_planet=M_PLANET,
-                                planet_angle_scale=1.0, planet_speed_scale=100.0, **gear_options)
-    blocks = [Inertia("sun", J_SUN, angle_scale=1.0, speed_scale=1.0), Inertia("ring", J_RING, angle_scale=1.0, speed_scale=1.0),
-              MotionTarget("carrier", J_CARRIER), gear]
-    return System(blocks, [("sun.flange", "gear.sun"), ("ring.flange", "gear.ring"), ("carrier.flange", "gear.carrier")]), gear
+    gear = DynamicPlanetaryGear(
+        "gear",
+        SP,
+        RP,
+        3,
+        table_sp,
+        table_rp,
+        J_planet=J_PLANET,
+        m_planet=M_PLANET,
+        planet_angle_scale=1.0,
+        planet_speed_scale=100.0,
+        **gear_options,
+    )
+    blocks = [
+        Inertia("sun", J_SUN, angle_scale=1.0, speed_scale=1.0),
+        Inertia("ring", J_RING, angle_scale=1.0, speed_scale=1.0),
+        MotionTarget("carrier", J_CARRIER),
+        gear,
+    ]
+    return System(
+        blocks, [("sun.flange", "gear.sun"), ("ring.flange", "gear.ring"), ("carrier.flange", "gear.carrier")]
+    ), gear
 
 
 def lumped_frequencies(k_sp, k_rp):
     model = planetary_torsional_model(
-        J_sun=J_SUN, J_ring=J_RING, J_carrier=J_CARRIER, J_planet=J_PLANET, m_planet=M_PLANET,
-        r_b_sun=SP.base_radius1, r_b_ring=abs(RP.base_radius2), r_b_planet=SP.base_radius2,
-        r_carrier=SP.working_centre_distance, k_sp=k_sp, k_rp=k_rp, n_planets=3, carrier="fixed", beta_b=SP.beta_b)
+        J_sun=J_SUN,
+        J_ring=J_RING,
+        J_carrier=J_CARRIER,
+        J_planet=J_PLANET,
+        m_planet=M_PLANET,
+        r_b_sun=SP.base_radius1,
+        r_b_ring=abs(RP.base_radius2),
+        r_b_planet=SP.base_radius2,
+        r_carrier=SP.working_centre_distance,
+        k_sp=k_sp,
+        k_rp=k_rp,
+        n_planets=3,
+        carrier="fixed",
+        beta_b=SP.beta_b,
+    )
     return np.array(sorted(m.frequency_Hz for m in model.modes() if m.frequency_Hz > 1.0))
 
 
@@ -162,11 +206,18 @@ def test_mesh_average_is_the_mean_stiffness_and_frozen_the_local_one():
 def test_jacobian_matches_finite_differences_of_the_dae():
     """Dynamic gear under load with the ISO table (own-load, angle-dependent stiffness): A ('full') vs central differences."""
     loads = (0.0, 10.0, 40.0, 100.0, 300.0, 1000.0)
-    sys_, gear = planetary(generate_mesh_stiffness(SP, loads, n_angle=32), generate_mesh_stiffness(RP, loads, n_angle=32), D=0.05)
+    sys_, gear = planetary(
+        generate_mesh_stiffness(SP, loads, n_angle=32), generate_mesh_stiffness(RP, loads, n_angle=32), D=0.05
+    )
     rng = np.random.default_rng(1)
-    x = {"sun.angle": 0.0123, "ring.angle": -0.0031, "sun.speed": 10.0, "ring.speed": -2.0,
-         **{f"{p}.speed": -5.0 + 0.01 * k for k, p in enumerate(PLANETS)},
-         **{f"{m}.deflection": 1.0e-6 * (1 + 0.2 * rng.random()) for m in gear.meshes}}
+    x = {
+        "sun.angle": 0.0123,
+        "ring.angle": -0.0031,
+        "sun.speed": 10.0,
+        "ring.speed": -2.0,
+        **{f"{p}.speed": -5.0 + 0.01 * k for k, p in enumerate(PLANETS)},
+        **{f"{m}.deflection": 1.0e-6 * (1 + 0.2 * rng.random()) for m in gear.meshes},
+    }
     op = operating_point(sys_, 0.0, x=x)
     model = linearize(sys_, op, outputs=[], stiffness="full")
 
@@ -212,9 +263,11 @@ class QuadraticDrag(Block):
 def test_trim_and_step_response_match_the_nonlinear_simulation():
     J, w0 = 0.05, 100.0
     body = Inertia("w", J, angle_scale=100.0, speed_scale=100.0)
-    sys_ = System([body, SpeedPI("pi", kp=1.4, ki=20.0, torque_max=100.0), QuadraticDrag("drag", 1e-3), TorqueActuator("m")],
-                  [("w.speed", "pi.speed"), ("pi.torque", "m.torque_ref"), ("m.flange", "w.flange"), ("drag.flange", "w.flange")],
-                  external=["pi.reference"])
+    sys_ = System(
+        [body, SpeedPI("pi", kp=1.4, ki=20.0, torque_max=100.0), QuadraticDrag("drag", 1e-3), TorqueActuator("m")],
+        [("w.speed", "pi.speed"), ("pi.torque", "m.torque_ref"), ("m.flange", "w.flange"), ("drag.flange", "w.flange")],
+        external=["pi.reference"],
+    )
     op = trim(sys_, fixed={"pi.reference": w0}, free=["w.speed", "pi.integral"], guess={"w.speed": 90.0})
     assert op["w.speed"] == pytest.approx(w0, rel=1e-9)
     assert op["pi.integral"] == pytest.approx(1e-3 * w0**2, rel=1e-9)  # integrator carries the drag
@@ -304,23 +357,78 @@ def test_bad_input():
 
 
 class Unconstrained(Block):
-    """An algebraic variable its own residual does not involve: dg/dz is singular."""
+    """An algebraic variable its residual involves only through a gain ``g``: with g = 0, dg/dz is singular
+    (numerically: the structure, which the system checks when it is built, is regular)."""
 
     def algebraics(self):
         return [Variable("lam", "N", 0.0, 1.0)]
+
+    def parameters(self):
+        return [Parameter("g", 0.0, "rad/(s N)")]
 
     def inputs(self):
         return [Port("speed", "rad/s")]
 
     def equations(self, s):
+        return Equations(alg={"lost": s.u["speed"] - 1.0 + s.p["g"] * s.z["lam"]})
+
+
+class NoVariable(Unconstrained):
+    def equations(self, s):
         return Equations(alg={"lost": s.u["speed"] - 1.0})
+
+
+def test_an_algebraic_variable_no_equation_involves_is_named_when_the_system_is_built():
+    with pytest.raises(InputError) as e:
+        System([Inertia("b", 1.0), NoVariable("bad")], [("b.speed", "bad.speed")])
+    assert e.value.field == "system" and "bad.lost" in str(e.value) and "bad.lam" in str(e.value)
 
 
 def test_singular_algebraic_jacobian_is_named():
     body = Inertia("b", 1.0)
     sys_ = System([body, Unconstrained("bad")], [("b.speed", "bad.speed")])
-    op = OperatingPoint(0.0, [0.0, 1.0], [0.0], sys_.p_default, sys_.u_default,
-                        sys_.x_names, sys_.z_names, sys_.p_names, sys_.u_names)
+    op = OperatingPoint(
+        0.0, [0.0, 1.0], [0.0], sys_.p_default, sys_.u_default, sys_.x_names, sys_.z_names, sys_.p_names, sys_.u_names
+    )
     with pytest.raises(InputError) as e:
         linearize(sys_, op)
     assert e.value.field == "bad.lam" and "bad.lost" in str(e.value) and "singular" in str(e.value)
+
+
+def shaft_line():
+    blocks = [Inertia("a", 1.0), SpringDamper("k", 1e3, 0.5), Inertia("b", 2.0), TorqueActuator("t")]
+    conns = [("a.flange", "k.a"), ("k.b", "b.flange"), ("t.flange", "a.flange")]
+    return System(blocks, conns, external=["t.torque_ref"])
+
+
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"stiffness": "mesh-average", "n_average": 0}, "n_average"),
+        ({"outputs": ["a.nope"]}, "a.nope"),
+        ({"inputs": ["t.torque_ref", "t.torque_ref"]}, "inputs"),
+        ({"stiffness": "avg"}, "stiffness"),
+        ({"stiffness": "mesh-average"}, "stiffness"),  # no angle-dependent element: the option does not apply
+    ],
+)
+def test_bad_linearisation_options_name_the_field(kwargs, field):
+    sys_ = shaft_line()
+    with pytest.raises(InputError) as e:
+        linearize(sys_, operating_point(sys_), **kwargs)
+    assert e.value.field == field
+
+
+def test_an_operating_point_of_another_system_is_refused():
+    with pytest.raises(InputError, match="does not belong"):
+        linearize(shaft_line(), operating_point(System([Inertia("a", 1.0)])))
+
+
+def test_frozen_and_full_agree_without_angle_dependent_elements():
+    """Without a gear mesh nothing depends on a mesh phase, so holding it ('frozen') changes nothing; and the
+    two-inertia shaft's mode is sqrt(c (1/J_a + 1/J_b)) (damping 0.5 N m s/rad shifts it by < 1e-4)."""
+    sys_ = shaft_line()
+    op = operating_point(sys_)
+    frozen, full = (linearize(sys_, op, stiffness=k) for k in ("frozen", "full"))
+    np.testing.assert_allclose(frozen.A, full.A, rtol=0, atol=1e-12)
+    f = max(m.frequency_Hz for m in frozen.modes())
+    assert f == pytest.approx(math.sqrt(1e3 * (1 / 1.0 + 1 / 2.0)) / (2 * math.pi), rel=1e-4)

@@ -179,8 +179,11 @@ def closed_form_carrier_fixed(J_s, J_r, J_p, r_s, r_r, r_p, k_s, k_r, N):
     """
     f_planet = math.sqrt(r_p**2 * (k_s + k_r) / J_p) / TWO_PI
     T = N * k_s * r_s**2 / J_s + N * k_r * r_r**2 / J_r + r_p**2 * (k_s + k_r) / J_p
-    P = N * k_s * k_r * (
-        N * r_s**2 * r_r**2 / (J_s * J_r) + r_s**2 * r_p**2 / (J_s * J_p) + r_r**2 * r_p**2 / (J_r * J_p)
+    P = (
+        N
+        * k_s
+        * k_r
+        * (N * r_s**2 * r_r**2 / (J_s * J_r) + r_s**2 * r_p**2 / (J_s * J_p) + r_r**2 * r_p**2 / (J_r * J_p))
     )
     disc = math.sqrt(T * T - 4 * P)
     w2 = sorted([(T - disc) / 2, (T + disc) / 2])
@@ -188,20 +191,22 @@ def closed_form_carrier_fixed(J_s, J_r, J_p, r_s, r_r, r_p, k_s, k_r, N):
 
 
 GEAR = dict(
-    J_sun=2.0e-3, J_ring=9.0e-3, J_carrier=4.0e-3, J_planet=1.5e-4, m_planet=0.3,
-    r_b_sun=0.015, r_b_ring=0.060, r_b_planet=0.0225,
+    J_sun=2.0e-3,
+    J_ring=9.0e-3,
+    J_carrier=4.0e-3,
+    J_planet=1.5e-4,
+    m_planet=0.3,
+    r_b_sun=0.015,
+    r_b_ring=0.060,
+    r_b_planet=0.0225,
 )
 
 
 @pytest.mark.parametrize("N", [1, 2, 3, 4, 5])
 def test_carrier_fixed_planetary_closed_form(N):
     k_s, k_r = 3.0e8, 4.5e8
-    model = planetary_torsional_model(
-        **GEAR, r_carrier=None, k_sp=k_s, k_rp=k_r, n_planets=N, carrier="fixed"
-    )
-    assert model.names == ("sun", "ring") + tuple(
-        f"planet{n + 1}" for n in range(N)
-    )
+    model = planetary_torsional_model(**GEAR, r_carrier=None, k_sp=k_s, k_rp=k_r, n_planets=N, carrier="fixed")
+    assert model.names == ("sun", "ring") + tuple(f"planet{n + 1}" for n in range(N))
     modes = model.modes()
     assert len(modes) == N + 2
     assert len(rigid(modes)) == 1
@@ -209,8 +214,15 @@ def test_carrier_fixed_planetary_closed_form(N):
     # rigid rolling with the carrier held: ring turns r_s/r_r as fast as the sun, opposite
     assert r.shape["ring"] / r.shape["sun"] == pytest.approx(-GEAR["r_b_sun"] / GEAR["r_b_ring"], rel=1e-9)
     f_planet, f_rot = closed_form_carrier_fixed(
-        GEAR["J_sun"], GEAR["J_ring"], GEAR["J_planet"], GEAR["r_b_sun"], GEAR["r_b_ring"],
-        GEAR["r_b_planet"], k_s, k_r, N,
+        GEAR["J_sun"],
+        GEAR["J_ring"],
+        GEAR["J_planet"],
+        GEAR["r_b_sun"],
+        GEAR["r_b_ring"],
+        GEAR["r_b_planet"],
+        k_s,
+        k_r,
+        N,
     )
     planet = [m for m in modes if m.label == "planet mode"]
     rot = [m for m in modes if m.label == "rotational mode"]
@@ -255,8 +267,14 @@ def test_free_carrier_rigid_modes_follow_willis():
     rc = 0.0375 / math.cos(math.radians(22.0))  # r_c cos(alpha) = r_s + r_p = r_r - r_p = 0.0375
     k_s, k_r, N = 3.0e8, 4.5e8, 4
     model = planetary_torsional_model(
-        **GEAR, r_carrier=rc, k_sp=k_s, k_rp=k_r, n_planets=N, carrier="free",
-        alpha_sp=math.radians(22.0), alpha_rp=math.radians(22.0),
+        **GEAR,
+        r_carrier=rc,
+        k_sp=k_s,
+        k_rp=k_r,
+        n_planets=N,
+        carrier="free",
+        alpha_sp=math.radians(22.0),
+        alpha_rp=math.radians(22.0),
     )
     modes = model.modes()
     rig = rigid(modes)
@@ -334,9 +352,20 @@ def test_fixed_ring_kahraman_closed_form(m_planet):
     ms, mp, mc0 = 0.4, 0.6, 5.0
     N, ks, kr = 4, 5.0e8, 6.0e8
     model = planetary_torsional_model(
-        J_sun=ms * rs**2, J_ring=1.0, J_carrier=mc0 * rc**2, J_planet=mp * rp**2,
-        m_planet=m_planet, r_b_sun=rs, r_b_ring=rr, r_b_planet=rp, r_carrier=rc,
-        k_sp=ks, k_rp=kr, n_planets=N, carrier="free", ring="fixed",
+        J_sun=ms * rs**2,
+        J_ring=1.0,
+        J_carrier=mc0 * rc**2,
+        J_planet=mp * rp**2,
+        m_planet=m_planet,
+        r_b_sun=rs,
+        r_b_ring=rr,
+        r_b_planet=rp,
+        r_carrier=rc,
+        k_sp=ks,
+        k_rp=kr,
+        n_planets=N,
+        carrier="free",
+        ring="fixed",
     )
     mc = mc0 + N * m_planet
     L1 = mp * mc * ms
@@ -354,9 +383,7 @@ def test_fixed_ring_kahraman_closed_form(m_planet):
 
 
 def test_damped_planetary_energy_shares_and_undamped_limit():
-    model = planetary_torsional_model(
-        **GEAR, r_carrier=None, k_sp=3e8, k_rp=4.5e8, n_planets=3, c_sp=200.0, c_rp=300.0
-    )
+    model = planetary_torsional_model(**GEAR, r_carrier=None, k_sp=3e8, k_rp=4.5e8, n_planets=3, c_sp=200.0, c_rp=300.0)
     damped = model.modes()
     undamped = model.modes(damped=False)
     assert len(damped) == len(undamped)
@@ -373,23 +400,30 @@ def kinelectric_kwargs():
     an = beta = math.radians(20.0)
     m_n = 1.0e-3
     return dict(
-        J_sun=32.80e-3, J_ring=16.79e-3, J_carrier=1.03e-3, J_planet=0.03e-3, m_planet=0.1,
-        r_b_sun=base_radius(19, m_n, an, beta), r_b_ring=base_radius(95, m_n, an, beta),
-        r_b_planet=base_radius(38, m_n, an, beta), r_carrier=m_n / math.cos(beta) * (19 + 38) / 2,
-        n_planets=3, carrier="fixed",
+        J_sun=32.80e-3,
+        J_ring=16.79e-3,
+        J_carrier=1.03e-3,
+        J_planet=0.03e-3,
+        m_planet=0.1,
+        r_b_sun=base_radius(19, m_n, an, beta),
+        r_b_ring=base_radius(95, m_n, an, beta),
+        r_b_planet=base_radius(38, m_n, an, beta),
+        r_carrier=m_n / math.cos(beta) * (19 + 38) / 2,
+        n_planets=3,
+        carrier="fixed",
     )
 
 
 @pytest.mark.parametrize("f_target, K_design", [(468.0, 1.42e5), (559.0, 2.03e5)])
 def test_kinelectric_gear_mode(f_target, K_design):
-    """DESIGN.md: the 468/559 Hz mode is the PMSM/ring against the nearly still
+    """The project's background analysis: the 468/559 Hz mode is the PMSM/ring against the nearly still
     IM/flywheel, ~97 % of its kinetic energy in the ring, and needs a
     ring-referred torsional stiffness of ~1.42e5 / 2.03e5 N m/rad; planet
     modes sit at 5-6 kHz."""
     kw = kinelectric_kwargs()
     rs, rr, rp = kw["r_b_sun"], kw["r_b_ring"], kw["r_b_planet"]
     assert rs == pytest.approx(9.4272e-3, rel=1e-4)  # (1 mm / cos 20°) 19/2 cos(21.17°)
-    # two-inertia check of DESIGN.md: ring against the sun referred to the ring
+    # two-inertia check of that analysis: ring against the sun referred to the ring
     J_sun_ref = kw["J_sun"] * (rr / rs) ** 2
     K_ring = referred_stiffness_for_frequency(f_target, kw["J_ring"], J_sun_ref)
     assert K_ring == pytest.approx(K_design, rel=5e-3)

@@ -12,11 +12,10 @@ import math
 
 import numpy as np
 import pytest
+from builders import J_CARRIER, J_PLANET, J_RING, J_SUN, M_PLANET, PLANETS, RP, SP, flat_table, planetary
 
 from linearize.planetary import planetary_torsional_model
-from builders import J_CARRIER, J_PLANET, J_RING, J_SUN, M_PLANET, PLANETS, RP, SP, flat_table, planetary
-from workbench import InputError
-from workbench import simulate
+from workbench import InputError, simulate
 from workbench.components.mechanics import Inertia, MotionTarget, TorqueRamp
 from workbench.components.mesh import GearMesh, helical_force_components
 from workbench.components.planetary import DynamicPlanetaryGear, check_planet_angles, mesh_phases
@@ -34,7 +33,7 @@ def peak_frequency(x, fs, f_lo, f_hi):
     f = np.fft.rfftfreq(len(x), 1.0 / fs)
     band = np.flatnonzero((f >= f_lo) & (f <= f_hi))
     k = band[np.argmax(X[band])]
-    a, b, c = np.log(X[k - 1:k + 2])
+    a, b, c = np.log(X[k - 1 : k + 2])
     return f[k] + 0.5 * (a - c) / (a - 2 * b + c) * (f[1] - f[0])
 
 
@@ -51,13 +50,31 @@ def test_helical_decomposition_matches_textbook():
 def test_free_vibration_matches_analytic_eigenvalues():
     """Constant stiffness, no damping, no backlash: FFT peaks of a free vibration vs the lumped model's modes (0.5 %)."""
     c, fs = 5.0e7, 25000.0
-    sys_, _ = planetary(Inertia("sun", J_SUN, angle_scale=1.0, speed_scale=1.0), Inertia("ring", J_RING, angle_scale=1.0, speed_scale=1.0),
-                        table_sp=flat_table(c), table_rp=flat_table(c), D=0.0, backlash=0.0)
+    sys_, _ = planetary(
+        Inertia("sun", J_SUN, angle_scale=1.0, speed_scale=1.0),
+        Inertia("ring", J_RING, angle_scale=1.0, speed_scale=1.0),
+        table_sp=flat_table(c),
+        table_rp=flat_table(c),
+        D=0.0,
+        backlash=0.0,
+    )
     r = simulate(sys_, 0.4, fs, x0={"gear.sp1.deflection": 1e-6, "gear.rp2.deflection": 0.5e-6}, rtol=1e-8, atol=1e-9)
     model = planetary_torsional_model(
-        J_sun=J_SUN, J_ring=J_RING, J_carrier=J_CARRIER, J_planet=J_PLANET, m_planet=M_PLANET,
-        r_b_sun=SP.base_radius1, r_b_ring=abs(RP.base_radius2), r_b_planet=SP.base_radius2,
-        r_carrier=SP.working_centre_distance, k_sp=c, k_rp=c, n_planets=3, carrier="fixed", beta_b=SP.beta_b)
+        J_sun=J_SUN,
+        J_ring=J_RING,
+        J_carrier=J_CARRIER,
+        J_planet=J_PLANET,
+        m_planet=M_PLANET,
+        r_b_sun=SP.base_radius1,
+        r_b_ring=abs(RP.base_radius2),
+        r_b_planet=SP.base_radius2,
+        r_carrier=SP.working_centre_distance,
+        k_sp=c,
+        k_rp=c,
+        n_planets=3,
+        carrier="fixed",
+        beta_b=SP.beta_b,
+    )
     f = sorted({round(m.frequency_Hz, 6) for m in model.modes() if m.frequency_Hz > 1.0})
     gear_mode, planet_modes = f[0], f[1:]
     assert peak_frequency(r["ring.speed"], fs, 100.0, 2000.0) == pytest.approx(gear_mode, rel=5e-3)
@@ -66,7 +83,9 @@ def test_free_vibration_matches_analytic_eigenvalues():
         assert got == pytest.approx(want, rel=5e-3)
     # no damping: energy is conserved up to the BDF method's own numerical damping of the
     # 5 kHz planet modes (measured 0.16 % over 0.4 s at rtol 1e-8; 1e-4 at rtol 1e-9)
-    E = sum(r[f"{b}.kinetic_energy"] for b in ["sun", "ring", *PLANETS]) + sum(r[f"{m}.elastic_energy"] for m in _meshes())
+    E = sum(r[f"{b}.kinetic_energy"] for b in ["sun", "ring", *PLANETS]) + sum(
+        r[f"{m}.elastic_energy"] for m in _meshes()
+    )
     assert np.ptp(E) < 5e-3 * E[0]
 
 
@@ -76,9 +95,16 @@ def _meshes():
 
 def _static(tangential_errors=None):
     """Sun held, ring loaded with 10 N m, heavy damping to settle; returns the final sun-mesh forces."""
-    sys_, _ = planetary(MotionTarget("sun", J_SUN), Inertia("ring", J_RING, angle_scale=1.0, speed_scale=1.0),
-                        table_sp=flat_table(5e7), table_rp=flat_table(5e7), D=0.5, tangential_errors=tangential_errors,
-                        extra=[TorqueRamp("load", 10.0, 0.02)], conns=[("load.flange", "ring.flange")])
+    sys_, _ = planetary(
+        MotionTarget("sun", J_SUN),
+        Inertia("ring", J_RING, angle_scale=1.0, speed_scale=1.0),
+        table_sp=flat_table(5e7),
+        table_rp=flat_table(5e7),
+        D=0.5,
+        tangential_errors=tangential_errors,
+        extra=[TorqueRamp("load", 10.0, 0.02)],
+        conns=[("load.flange", "ring.flange")],
+    )
     r = simulate(sys_, 0.25, 2000.0, rtol=1e-9, atol=1e-10)
     return r, np.array([r[f"gear.sp{k}.force"][-1] for k in (1, 2, 3)])
 
@@ -108,8 +134,16 @@ def _constant_speed_run(phasing, full=False, w_sun=100.0):
     table_rp = generate_mesh_stiffness(RP, LOADS, n_angle=64)
     fs = 20000.0
     ring = Inertia("ring", J_RING, angle_scale=1.0, speed_scale=10.0)
-    sys_, gear = planetary(MotionTarget("sun", J_SUN, speed=w_sun), ring, table_sp=table_sp, table_rp=table_rp,
-                           D=0.3, phasing=phasing, extra=[TorqueRamp("load", 10.0, 1e-3)], conns=[("load.flange", "ring.flange")])
+    sys_, gear = planetary(
+        MotionTarget("sun", J_SUN, speed=w_sun),
+        ring,
+        table_sp=table_sp,
+        table_rp=table_rp,
+        D=0.3,
+        phasing=phasing,
+        extra=[TorqueRamp("load", 10.0, 1e-3)],
+        conns=[("load.flange", "ring.flange")],
+    )
     x0 = {"ring.speed": -w_sun * 19 / 95, **{f"{p}.speed": -w_sun * 19 / 38 for p in PLANETS}}
     x0 |= {f"{m}.deflection": 1.5e-6 for m in gear.meshes}
     r = simulate(sys_, 0.3, fs, x0=x0, rtol=1e-7, atol=1e-8)
@@ -172,9 +206,15 @@ def test_power_balance_with_varying_stiffness():
     table_rp = generate_mesh_stiffness(RP, LOADS, n_angle=64)
     sun = Inertia("sun", J_SUN, angle_scale=10.0, speed_scale=100.0)
     ring = Inertia("ring", J_RING, angle_scale=10.0, speed_scale=100.0)
-    sys_, gear = planetary(sun, ring, table_sp=table_sp, table_rp=table_rp, D=0.05,
-                           extra=[TorqueRamp("drive", 3.0, 0.05), TorqueRamp("load", 10.0, 0.05)],
-                           conns=[("drive.flange", "sun.flange"), ("load.flange", "ring.flange")])
+    sys_, gear = planetary(
+        sun,
+        ring,
+        table_sp=table_sp,
+        table_rp=table_rp,
+        D=0.05,
+        extra=[TorqueRamp("drive", 3.0, 0.05), TorqueRamp("load", 10.0, 0.05)],
+        conns=[("drive.flange", "sun.flange"), ("load.flange", "ring.flange")],
+    )
     x0 = {"sun.speed": 200.0, "ring.speed": -40.0, **{f"{p}.speed": -100.0 for p in PLANETS}}
     r = simulate(sys_, 0.15, 40000.0, x0=x0, rtol=1e-8, atol=1e-9)
 
@@ -193,6 +233,35 @@ def test_power_balance_with_varying_stiffness():
     assert damp > 0.0 and np.all(np.array([r[f"{m}.damping_power"] for m in gear.meshes]) > -1e-9)
 
 
+def test_each_mesh_energy_account_closes():
+    """Per mesh: ∫F_N dδ/dt dt = ΔV − ∫P_param dt + ∫P_damp dt (the mesh element's docstring). The integrals
+    are states of the run (error-controlled at their own size), so the account must close to the solver's
+    tolerance; an elastic energy that is not the integral of the spring force, or a parametric power that is
+    not ∂V/∂φ dφ/dt, would leave a residual far above it (an 8-point Gauss quadrature of V left 2e-3 here; exact: ~2e-6)."""
+    from workbench.control.basic import Integrator
+
+    table_sp = generate_mesh_stiffness(SP, LOADS, n_angle=64)
+    table_rp = generate_mesh_stiffness(RP, LOADS, n_angle=64)
+    sun = Inertia("sun", J_SUN, angle_scale=10.0, speed_scale=100.0)
+    ring = Inertia("ring", J_RING, angle_scale=10.0, speed_scale=100.0)
+    meshes = ["gear.sp1", "gear.rp1"]
+    extra = [TorqueRamp("drive", 3.0, 0.05), TorqueRamp("load", 10.0, 0.05)]
+    extra += [Integrator(f"W.{m}.{k}", scale=1e-4) for m in meshes for k in ("power", "damping", "param")]
+    conns = [("drive.flange", "sun.flange"), ("load.flange", "ring.flange")]
+    for m in meshes:
+        conns += [(f"{m}.power", f"W.{m}.power.u"), (f"{m}.damping_power", f"W.{m}.damping.u")]
+        conns += [(f"{m}.parametric_power", f"W.{m}.param.u")]
+    sys_, _ = planetary(sun, ring, table_sp=table_sp, table_rp=table_rp, D=0.05, extra=extra, conns=conns)
+    x0 = {"sun.speed": 200.0, "ring.speed": -40.0, **{f"{p}.speed": -100.0 for p in PLANETS}}
+    r = simulate(sys_, 0.05, 20000.0, x0=x0, rtol=1e-9, atol=1e-9)
+    for m in meshes:
+        W, damp, param = (float(r[f"W.{m}.{k}.y"][-1]) for k in ("power", "damping", "param"))
+        dV = float(r[f"{m}.elastic_energy"][-1] - r[f"{m}.elastic_energy"][0])
+        terms = abs(dV) + abs(param) + abs(damp)
+        assert terms > 1e-6 and abs(param) > 1e-3 * terms  # the stiffness variation does work here
+        assert abs(W - (dV - param + damp)) < 1e-5 * terms, (m, W, dV, param, damp)
+
+
 def test_table_clamping_is_counted_and_warned():
     table = MeshStiffnessTable([0.0, math.pi], [0.0, 50.0], np.full((2, 2), 5e7))  # 75 N per mesh exceeds 50 N
     with pytest.warns(TableClampWarning, match="clamped"):
@@ -206,9 +275,15 @@ def test_table_clamping_is_counted_and_warned():
 
 
 def _static_with(table):
-    sys_, _ = planetary(MotionTarget("sun", J_SUN), Inertia("ring", J_RING, angle_scale=1.0, speed_scale=1.0),
-                        table_sp=table, table_rp=table, D=0.5,
-                        extra=[TorqueRamp("load", 10.0, 0.02)], conns=[("load.flange", "ring.flange")])
+    sys_, _ = planetary(
+        MotionTarget("sun", J_SUN),
+        Inertia("ring", J_RING, angle_scale=1.0, speed_scale=1.0),
+        table_sp=table,
+        table_rp=table,
+        D=0.5,
+        extra=[TorqueRamp("load", 10.0, 0.02)],
+        conns=[("load.flange", "ring.flange")],
+    )
     r = simulate(sys_, 0.2, 2000.0, rtol=1e-9, atol=1e-10)
     return r, np.array([r[f"gear.rp{k}.force"][-1] for k in (1, 2, 3)])
 

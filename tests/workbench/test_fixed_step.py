@@ -18,7 +18,7 @@ class Oscillator(Block):
 
     def equations(self, s):
         w = 2 * math.pi * 500.0
-        return Equations(ode={"x": s.x["v"], "v": -w**2 * s.x["x"]})
+        return Equations(ode={"x": s.x["v"], "v": -(w**2) * s.x["x"]})
 
 
 @pytest.mark.parametrize("compile_", [True, False])
@@ -32,8 +32,11 @@ def test_oscillator_against_the_analytic_solution(compile_):
 def test_inputs_are_held_per_sample_like_simulate():
     J, fs = 2.0, 50.0
     torque = lambda t: np.sin(7.0 * t) + (t > 0.3)  # noqa: E731
-    sys_ = System([Inertia("body", J, angle_scale=1.0, speed_scale=1.0), TorqueActuator("m")], [("m.flange", "body.flange")],
-                  external=["m.torque_ref"])
+    sys_ = System(
+        [Inertia("body", J, angle_scale=1.0, speed_scale=1.0), TorqueActuator("m")],
+        [("m.flange", "body.flange")],
+        external=["m.torque_ref"],
+    )
     a = simulate(sys_, 1.0, fs, inputs={"m.torque_ref": torque}, solver=RK4(substeps=1, chunk=7))
     b = simulate(sys_, 1.0, fs, inputs={"m.torque_ref": torque}, rtol=1e-10, atol=1e-10)
     np.testing.assert_allclose(a["body.speed"], b["body.speed"], atol=1e-9)

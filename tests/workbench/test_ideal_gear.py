@@ -22,11 +22,21 @@ PLANETS = [f"gear.{p}" for p in planet_names(3)]
 
 def carrier_held(T_sun=2.0, T_ring=-0.3, **gear):
     """Carrier held, a torque ramp on the sun and one on the ring (both accelerate)."""
-    blocks = [Inertia("sun", J_SUN), Inertia("ring", J_RING), MotionTarget("carrier", J_CARRIER),
-              IdealPlanetaryGear("gear", Z_S, Z_P, Z_R, 3, J_planet=J_PLANET, m_planet=M_PLANET, **gear),
-              TorqueRamp("drive", T_sun, 0.05), TorqueRamp("load", T_ring, 0.05)]
-    conns = [("sun.flange", "gear.sun"), ("ring.flange", "gear.ring"), ("carrier.flange", "gear.carrier"),
-             ("drive.flange", "sun.flange"), ("load.flange", "ring.flange")]
+    blocks = [
+        Inertia("sun", J_SUN),
+        Inertia("ring", J_RING),
+        MotionTarget("carrier", J_CARRIER),
+        IdealPlanetaryGear("gear", Z_S, Z_P, Z_R, 3, J_planet=J_PLANET, m_planet=M_PLANET, **gear),
+        TorqueRamp("drive", T_sun, 0.05),
+        TorqueRamp("load", T_ring, 0.05),
+    ]
+    conns = [
+        ("sun.flange", "gear.sun"),
+        ("ring.flange", "gear.ring"),
+        ("carrier.flange", "gear.carrier"),
+        ("drive.flange", "sun.flange"),
+        ("load.flange", "ring.flange"),
+    ]
     return System(blocks, conns)
 
 
@@ -52,7 +62,9 @@ def test_power_balance(run):
     r = run
     p_ext = r["drive.power"] + r["load.power"] + r["carrier.power_in"]
     work = np.concatenate([[0.0], np.cumsum(0.5 * (p_ext[1:] + p_ext[:-1]) * np.diff(r.t))])
-    ekin = r["sun.kinetic_energy"] + r["ring.kinetic_energy"] + 0.5 * J_PLANET * sum(r[f"{p}.speed"] ** 2 for p in PLANETS)
+    ekin = (
+        r["sun.kinetic_energy"] + r["ring.kinetic_energy"] + 0.5 * J_PLANET * sum(r[f"{p}.speed"] ** 2 for p in PLANETS)
+    )
     np.testing.assert_allclose(work, ekin - ekin[0], atol=1e-5 * ekin[-1])
     assert ekin[-1] > 1.0  # J: the run does store energy
 
@@ -67,12 +79,27 @@ def test_carrier_reaction_is_the_angular_momentum_balance(run):
 def test_static_torque_balance():
     """Sun held at constant speed, constant ring torque: T_s = T_r z_s / z_r, T_c = −(T_s + T_r)."""
     T_r = 10.0
-    blocks = [MotionTarget("sun", J_SUN, speed=100.0), Inertia("ring", J_RING), MotionTarget("carrier", J_CARRIER),
-              IdealPlanetaryGear("gear", Z_S, Z_P, Z_R, 3, J_planet=J_PLANET, m_planet=0.1), TorqueRamp("load", T_r, 1e-3)]
-    conns = [("sun.flange", "gear.sun"), ("ring.flange", "gear.ring"), ("carrier.flange", "gear.carrier"),
-             ("load.flange", "ring.flange")]
-    r = simulate(System(blocks, conns), 0.1, 1000.0, x0={"ring.speed": -20.0, **{f"{p}.speed": -50.0 for p in PLANETS}},
-                 rtol=1e-10, atol=1e-10)
+    blocks = [
+        MotionTarget("sun", J_SUN, speed=100.0),
+        Inertia("ring", J_RING),
+        MotionTarget("carrier", J_CARRIER),
+        IdealPlanetaryGear("gear", Z_S, Z_P, Z_R, 3, J_planet=J_PLANET, m_planet=0.1),
+        TorqueRamp("load", T_r, 1e-3),
+    ]
+    conns = [
+        ("sun.flange", "gear.sun"),
+        ("ring.flange", "gear.ring"),
+        ("carrier.flange", "gear.carrier"),
+        ("load.flange", "ring.flange"),
+    ]
+    r = simulate(
+        System(blocks, conns),
+        0.1,
+        1000.0,
+        x0={"ring.speed": -20.0, **{f"{p}.speed": -50.0 for p in PLANETS}},
+        rtol=1e-10,
+        atol=1e-10,
+    )
     assert r.at("ring.speed", 0.05) == pytest.approx(-20.0, rel=1e-9)
     assert r.at("sun.torque", 0.05) == pytest.approx(T_r * Z_S / Z_R, rel=1e-6)
     assert r.at("carrier.torque", 0.05) == pytest.approx(-(T_r + T_r * Z_S / Z_R), rel=1e-6)
@@ -84,7 +111,9 @@ def test_any_member_held_with_massless_planets(held):
     free = [m for m in ("sun", "ring", "carrier") if m != held]
     blocks = [IdealPlanetaryGear("gear", Z_S, Z_P, Z_R, 3), Fixed("hold"), TorqueRamp("drive", 1.0, 0.01)]
     blocks += [Inertia(m, 0.01) for m in free]
-    conns = [("hold.flange", f"gear.{held}"), ("drive.flange", f"{free[0]}.flange")] + [(f"{m}.flange", f"gear.{m}") for m in free]
+    conns = [("hold.flange", f"gear.{held}"), ("drive.flange", f"{free[0]}.flange")] + [
+        (f"{m}.flange", f"gear.{m}") for m in free
+    ]
     sys_ = System(blocks, conns)
     assert not [n for n in sys_.x_names if "planet" in n]
     r = simulate(sys_, 0.2, 1000.0, rtol=1e-10, atol=1e-10)
@@ -102,11 +131,19 @@ def test_orbiting_planets_add_their_mass_to_a_free_carrier():
     """Ring held, carrier free: the planets' orbital inertia N m r_c² is part of the carrier's (no algebraic loop)."""
     gear = IdealPlanetaryGear("gear", Z_S, Z_P, Z_R, 3, J_planet=J_PLANET, m_planet=M_PLANET)
     blocks = [Inertia("sun", J_SUN), Fixed("ring"), Inertia("carrier", J_CARRIER), gear, TorqueRamp("drive", 1.0, 1e-4)]
-    conns = [("sun.flange", "gear.sun"), ("ring.flange", "gear.ring"), ("carrier.flange", "gear.carrier"),
-             ("drive.flange", "sun.flange")]
+    conns = [
+        ("sun.flange", "gear.sun"),
+        ("ring.flange", "gear.ring"),
+        ("carrier.flange", "gear.carrier"),
+        ("drive.flange", "sun.flange"),
+    ]
     r = simulate(System(blocks, conns), 0.1, 1000.0, rtol=1e-10, atol=1e-10)
     ratio = 1 + Z_R / Z_S  # ring held: w_s = ratio w_c
-    J_eq = J_SUN + (J_CARRIER + 3 * M_PLANET * gear.r_carrier**2) / ratio**2 + 3 * J_PLANET * (Z_S / Z_P - 1 / ratio * (1 + Z_S / Z_P)) ** 2
+    J_eq = (
+        J_SUN
+        + (J_CARRIER + 3 * M_PLANET * gear.r_carrier**2) / ratio**2
+        + 3 * J_PLANET * (Z_S / Z_P - 1 / ratio * (1 + Z_S / Z_P)) ** 2
+    )
     # planet spin relative to ground: w_p = w_c - (r_s / r_p)(w_s - w_c)
     assert r.at("sun.accel", 0.05) == pytest.approx(1.0 / J_eq, rel=1e-6)
 
@@ -119,8 +156,15 @@ def test_idas_and_cvodes_agree():
         np.testing.assert_allclose(a[ch], b[ch], atol=1e-6 * unit_scale, err_msg=ch)
 
 
-@pytest.mark.parametrize("teeth, field", [((19, 38, 96, 3), "z_ring"), ((19, 38, 95, 4), "n_planets"), ((19.5, 38, 95, 3), "z_sun"),
-                                          ((19, 38, 95, 0), "n_planets")])
+@pytest.mark.parametrize(
+    "teeth, field",
+    [
+        ((19, 38, 96, 3), "z_ring"),
+        ((19, 38, 95, 4), "n_planets"),
+        ((19.5, 38, 95, 3), "z_sun"),
+        ((19, 38, 95, 0), "n_planets"),
+    ],
+)
 def test_tooth_numbers_that_cannot_mesh(teeth, field):
     with pytest.raises(InputError) as e:
         check_planetary_teeth(*teeth)

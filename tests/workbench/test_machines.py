@@ -10,8 +10,8 @@ import math
 
 import numpy as np
 import pytest
-
 from machine_data import TEST_IM, TEST_PMSM
+
 from workbench import IDAS, InputError, System, simulate
 from workbench.components.induction import InductionMachine, steady_state_torque
 from workbench.components.inverter import AverageInverter, DcLink
@@ -31,20 +31,45 @@ U_DC = 48.0
 
 def pmsm_bench(maps, design, speed=W_RING, magnetic_energy=None, method="bspline", R=R_S):
     """PMSM + current control (voltage straight to the machine) on a shaft turning at a constant speed."""
-    blocks = [MotionTarget("ring", speed=speed), PmsmEdq("pmsm", maps, R, method=method, magnetic_energy=magnetic_energy),
-              PmsmTorqueControl("ctrl", design), DcLink("dc", U_DC)]
-    conns = [("ring.flange", "pmsm.rotor"), ("pmsm.i_d", "ctrl.i_d"), ("pmsm.i_q", "ctrl.i_q"), ("pmsm.speed", "ctrl.speed"),
-             ("ctrl.u_d", "pmsm.u_d"), ("ctrl.u_q", "pmsm.u_q"), ("dc.u_dc", "ctrl.u_dc")]
+    blocks = [
+        MotionTarget("ring", speed=speed),
+        PmsmEdq("pmsm", maps, R, method=method, magnetic_energy=magnetic_energy),
+        PmsmTorqueControl("ctrl", design),
+        DcLink("dc", U_DC),
+    ]
+    conns = [
+        ("ring.flange", "pmsm.rotor"),
+        ("pmsm.i_d", "ctrl.i_d"),
+        ("pmsm.i_q", "ctrl.i_q"),
+        ("pmsm.speed", "ctrl.speed"),
+        ("ctrl.u_d", "pmsm.u_d"),
+        ("ctrl.u_q", "pmsm.u_q"),
+        ("dc.u_dc", "ctrl.u_dc"),
+    ]
     return System(blocks, conns, external=["ctrl.torque_ref"])
 
 
-def foc_bench(design, frame="flux", inverter=True, t_start=0.15, slope=rpm_to_rad_s(2300.0), target=rpm_to_rad_s(12000.0)):
+RAMP, TARGET = rpm_to_rad_s(2300.0), rpm_to_rad_s(12000.0)
+
+
+def foc_bench(design, frame="flux", inverter=True, t_start=0.15, slope=RAMP, target=TARGET):
     """IM with FOC on a pure inertia, through an average inverter on a DC link (or straight)."""
     machine_frame = "input" if frame == "flux" else "stationary"
-    blocks = [Inertia("sun", 32.8e-3), InductionMachine("im", TEST_IM, frame=machine_frame),
-              InductionFoc("foc", design, frame=frame), SpeedRamp("ref", slope, target, t_start=t_start), DcLink("dc", U_DC)]
-    conns = [("sun.flange", "im.rotor"), ("im.i_d", "foc.i_d"), ("im.i_q", "foc.i_q"), ("im.speed", "foc.speed"),
-             ("ref.speed", "foc.speed_ref"), ("dc.u_dc", "foc.u_dc")]
+    blocks = [
+        Inertia("sun", 32.8e-3),
+        InductionMachine("im", TEST_IM, frame=machine_frame),
+        InductionFoc("foc", design, frame=frame),
+        SpeedRamp("ref", slope, target, t_start=t_start),
+        DcLink("dc", U_DC),
+    ]
+    conns = [
+        ("sun.flange", "im.rotor"),
+        ("im.i_d", "foc.i_d"),
+        ("im.i_q", "foc.i_q"),
+        ("im.speed", "foc.speed"),
+        ("ref.speed", "foc.speed_ref"),
+        ("dc.u_dc", "foc.u_dc"),
+    ]
     if frame == "flux":
         conns.append(("foc.frame_speed", "im.frame_speed"))
     if inverter:
@@ -83,8 +108,13 @@ def test_pmsm_current_step_matches_bandwidth(lin_maps):
     des = PmsmCurrentControlDesign(P, R_S, L_D, L_Q, PSI_F, wc)
     t0, dT = 2e-3, 5.0
     fs = 400e3
-    r = simulate(pmsm_bench(lin_maps, des, speed=rpm_to_rad_s(-1000.0)), 8e-3, fs,
-                 inputs={"ctrl.torque_ref": lambda t: dT * (t >= t0 - 0.5 / fs)}, solver=TIGHT)
+    r = simulate(
+        pmsm_bench(lin_maps, des, speed=rpm_to_rad_s(-1000.0)),
+        8e-3,
+        fs,
+        inputs={"ctrl.torque_ref": lambda t: dT * (t >= t0 - 0.5 / fs)},
+        solver=TIGHT,
+    )
     iq_final = dT / (1.5 * P * PSI_F)
     iq, t = r["pmsm.i_q"], r.t
     t10 = np.interp(0.1 * iq_final, iq, t)
@@ -122,8 +152,17 @@ def test_pure_control_law_reproduces_block(lin_maps):
     des = PmsmCurrentControlDesign(P, R_S, L_D, L_Q, PSI_F, 3000.0)
     r = simulate(pmsm_bench(lin_maps, des), 2e-3, 20000.0, inputs={"ctrl.torque_ref": 8.0}, solver=TIGHT)
     k = 17
-    out = pmsm_current_control_law(des.gains(), r["ctrl.i_d_ref"][k], r["ctrl.i_q_ref"][k], r["pmsm.i_d"][k],
-                                   r["pmsm.i_q"][k], r["ring.speed"][k], 48.0, r["ctrl.x_d"][k], r["ctrl.x_q"][k])
+    out = pmsm_current_control_law(
+        des.gains(),
+        r["ctrl.i_d_ref"][k],
+        r["ctrl.i_q_ref"][k],
+        r["pmsm.i_d"][k],
+        r["pmsm.i_q"][k],
+        r["ring.speed"][k],
+        48.0,
+        r["ctrl.x_d"][k],
+        r["ctrl.x_q"][k],
+    )
     assert isinstance(out["u_q"], float)
     assert out["u_d"] == pytest.approx(r["ctrl.u_d"][k], abs=1e-9)
     assert out["u_q"] == pytest.approx(r["ctrl.u_q"][k], abs=1e-9)
@@ -132,13 +171,27 @@ def test_pure_control_law_reproduces_block(lin_maps):
 def test_pmsm_through_inverter_feeds_dc_link(lin_maps):
     """Generating PMSM through the average inverter raises the voltage of a resistive DC link; DC power = AC power."""
     des = PmsmCurrentControlDesign(P, R_S, L_D, L_Q, PSI_F, 3000.0)
-    blocks = [MotionTarget("ring", speed=W_RING), PmsmEdq("pmsm", lin_maps, R_S), PmsmTorqueControl("ctrl", des),
-              AverageInverter("inv"), DcLink("dc", 48.0, R_source=0.02, C=5e-3)]
-    con = [("ring.flange", "pmsm.rotor"), ("pmsm.i_d", "ctrl.i_d"), ("pmsm.i_q", "ctrl.i_q"), ("pmsm.speed", "ctrl.speed"),
-           ("ctrl.u_d", "inv.u_d_ref"), ("ctrl.u_q", "inv.u_q_ref"), ("inv.ac", "pmsm.ac"), ("dc.dc", "inv.dc"),
-           ("dc.u_dc", "ctrl.u_dc")]
-    r = simulate(System(blocks, con, external=["ctrl.torque_ref"]), 0.05, 2000.0, inputs={"ctrl.torque_ref": 10.0},
-                 solver=TIGHT)
+    blocks = [
+        MotionTarget("ring", speed=W_RING),
+        PmsmEdq("pmsm", lin_maps, R_S),
+        PmsmTorqueControl("ctrl", des),
+        AverageInverter("inv"),
+        DcLink("dc", 48.0, R_source=0.02, C=5e-3),
+    ]
+    con = [
+        ("ring.flange", "pmsm.rotor"),
+        ("pmsm.i_d", "ctrl.i_d"),
+        ("pmsm.i_q", "ctrl.i_q"),
+        ("pmsm.speed", "ctrl.speed"),
+        ("ctrl.u_d", "inv.u_d_ref"),
+        ("ctrl.u_q", "inv.u_q_ref"),
+        ("inv.ac", "pmsm.ac"),
+        ("dc.dc", "inv.dc"),
+        ("dc.u_dc", "ctrl.u_dc"),
+    ]
+    r = simulate(
+        System(blocks, con, external=["ctrl.torque_ref"]), 0.05, 2000.0, inputs={"ctrl.torque_ref": 10.0}, solver=TIGHT
+    )
     assert r["pmsm.torque"][-1] == pytest.approx(10.0, rel=1e-3)
     assert r["inv.power_dc"][-1] == pytest.approx(r["pmsm.power_el"][-1], rel=1e-9)
     i_dc = r["inv.i_dc"][-1]
@@ -153,8 +206,11 @@ def test_induction_machine_steady_torque(slip):
     prm = TEST_IM
     ws, U = 2 * math.pi * 100.0, 10.0
     wr = ws * (1 - slip)
-    sys_ = System([MotionTarget("rotor", speed=wr / prm.pole_pairs), InductionMachine("im", prm)], [("rotor.flange", "im.rotor")],
-                  external=["im.u_d", "im.u_q", "im.frame_speed"])
+    sys_ = System(
+        [MotionTarget("rotor", speed=wr / prm.pole_pairs), InductionMachine("im", prm)],
+        [("rotor.flange", "im.rotor")],
+        external=["im.u_d", "im.u_q", "im.frame_speed"],
+    )
     r = simulate(sys_, 0.5, 1000.0, inputs={"im.u_d": U, "im.frame_speed": ws}, solver=TIGHT)
     ref = steady_state_torque(prm, U, ws, wr)
     assert r["im.torque"][-1] == pytest.approx(ref["torque"], rel=1e-2)
@@ -167,7 +223,9 @@ def test_induction_machine_steady_torque(slip):
 @pytest.mark.parametrize("frame", ["flux", "stationary"])
 def test_foc_holds_rotor_flux_during_speed_ramp(frame):
     """FOC on a pure inertia: magnetise 0.1 s, then ramp 2300 rpm/s; true |psi_R| within 1 % of its reference."""
-    des = InductionFocDesign(TEST_IM, current_bandwidth=2 * math.pi * 400.0, speed_kp=0.1, speed_ki=0.2, torque_max=10.5)
+    des = InductionFocDesign(
+        TEST_IM, current_bandwidth=2 * math.pi * 400.0, speed_kp=0.1, speed_ki=0.2, torque_max=10.5
+    )
     r = simulate(foc_bench(des, frame), 1.2, 2000.0, rtol=1e-8, atol=1e-8)
     ramp = r.t >= 0.15
     err = np.abs(r["im.flux"][ramp] / r["foc.flux_ref"][ramp] - 1.0)
@@ -179,7 +237,9 @@ def test_foc_holds_rotor_flux_during_speed_ramp(frame):
 
 def test_foc_torque_limit_and_antiwindup():
     """A ramp the 10.5 N m limit cannot follow: torque saturates, and the speed settles without windup."""
-    des = InductionFocDesign(TEST_IM, current_bandwidth=2 * math.pi * 400.0, speed_kp=0.5, speed_ki=2.0, torque_max=10.5)
+    des = InductionFocDesign(
+        TEST_IM, current_bandwidth=2 * math.pi * 400.0, speed_kp=0.5, speed_ki=2.0, torque_max=10.5
+    )
     r = simulate(foc_bench(des, inverter=False, slope=600.0, target=150.0), 1.5, 1000.0, rtol=1e-8, atol=1e-8)
     assert np.max(r["foc.torque_ref"]) == pytest.approx(10.5, rel=1e-6)
     assert np.max(r["im.torque"]) < 10.5 * 1.01

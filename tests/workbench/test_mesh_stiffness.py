@@ -44,27 +44,26 @@ def kisssoft_planetary():
     """Sun–planet and planet–ring pairs of KISSsoft report stage_01.rtf (see module docstring)."""
     k = -10.861 / 45.0
     sun_planet = GearPair(19, 17, 45 * MM, 20 * DEG, 0.0, 491 * MM, x1=0.6170, x2=0.8021, k1=k, k2=k)
-    planet_ring = GearPair(17, 56, 45 * MM, 20 * DEG, 0.0, 491 * MM, x1=0.8021, x2=-0.5013, k1=k,
-                           internal=True)
+    planet_ring = GearPair(17, 56, 45 * MM, 20 * DEG, 0.0, 491 * MM, x1=0.8021, x2=-0.5013, k1=k, internal=True)
     return sun_planet, planet_ring
 
 
 def kisssoft_helical():
     """Helical pair of KISSsoft report stage_03.rtf (see module docstring)."""
     k = -0.938 / 14.0
-    return GearPair(24, 95, 14 * MM, 20 * DEG, 10 * DEG, 360 * MM, x1=0.48, x2=0.6691, k1=k, k2=k,
-                    centre_distance=861 * MM)
+    return GearPair(
+        24, 95, 14 * MM, 20 * DEG, 10 * DEG, 360 * MM, x1=0.48, x2=0.6691, k1=k, k2=k, centre_distance=861 * MM
+    )
 
 
 def reference_pairs():
-    """The assumed KinelectricDrive gear (DESIGN.md): m_n 1 mm, 20°, beta 20°, b 15 mm, 19/38/95."""
+    """The assumed KinelectricDrive gear: m_n 1 mm, 20°, beta 20°, b 15 mm, 19/38/95."""
     return planetary_pairs(19, 38, 95, 1.0 * MM, 20 * DEG, 20 * DEG, 15 * MM)
 
 
 def small_table(include_end=True):
     pair, _ = reference_pairs()
-    return generate_mesh_stiffness(pair, [0.0, 200.0, 1000.0, 3000.0], n_angle=48,
-                                   include_end_point=include_end)
+    return generate_mesh_stiffness(pair, [0.0, 200.0, 1000.0, 3000.0], n_angle=48, include_end_point=include_end)
 
 
 # ----------------------------------------------------------------- geometry
@@ -108,19 +107,24 @@ def test_eps_beta_definition_and_reference_gear():
 def test_internal_path_of_contact_formula():
     """Internal pair: g_alpha = sqrt(ra1²-rb1²) - sqrt(ra2²-rb2²) + a_w sin(alpha_wt) (unshifted)."""
     _, ring = reference_pairs()
-    g = (math.sqrt(ring.tip_radius1**2 - ring.base_radius1**2)
-         - math.sqrt(ring.tip_radius2**2 - ring.base_radius2**2)
-         + (ring.z2 - ring.z1) * ring.transverse_module / 2 * math.sin(ring.alpha_t))
+    g = (
+        math.sqrt(ring.tip_radius1**2 - ring.base_radius1**2)
+        - math.sqrt(ring.tip_radius2**2 - ring.base_radius2**2)
+        + (ring.z2 - ring.z1) * ring.transverse_module / 2 * math.sin(ring.alpha_t)
+    )
     assert ring.path_of_contact == pytest.approx(g, rel=1e-12)
     assert ring.tip_radius2 == pytest.approx(ring.pitch_radius2 - 1 * MM, rel=1e-12)
 
 
 # ----------------------------------------------------------------- ISO 6336
-@pytest.mark.parametrize("which, C_R, c_single, c_mesh", [
-    ("sun_planet", 0.862, 12.362, 13.426),
-    ("planet_ring", 0.862, 13.289, 16.063),
-    ("helical", 0.898, 13.832, 18.632),
-])
+@pytest.mark.parametrize(
+    "which, C_R, c_single, c_mesh",
+    [
+        ("sun_planet", 0.862, 12.362, 13.426),
+        ("planet_ring", 0.862, 13.289, 16.063),
+        ("helical", 0.898, 13.832, 18.632),
+    ],
+)
 def test_iso_stiffness_matches_kisssoft(which, C_R, c_single, c_mesh):
     """c' and c_gamma_alpha within 3 % of the KISSsoft reports (actually < 0.1 %).
 
@@ -208,8 +212,9 @@ def test_table_mean_equals_iso_mesh_stiffness(mesh):
 
 def test_spur_table_mean_with_tooth_profile():
     sun_planet, _ = kisssoft_planetary()
-    table = generate_mesh_stiffness(sun_planet, [0.0, 1e6], n_angle=90,
-                                    tooth_profile=lambda s: 1.0 - 0.3 * (2 * s - 1) ** 2)
+    table = generate_mesh_stiffness(
+        sun_planet, [0.0, 1e6], n_angle=90, tooth_profile=lambda s: 1.0 - 0.3 * (2 * s - 1) ** 2
+    )
     k_mean = ms.total_stiffness(ms.mesh_stiffness(sun_planet), sun_planet.b)
     assert table.mean_stiffness(1e6) == pytest.approx(k_mean, rel=1e-12)
     assert table.values.max() / table.values.min() > 1.3  # one vs two tooth pairs
@@ -274,13 +279,13 @@ def test_bad_table_inputs_name_the_field():
     MeshStiffnessTable(angle, load, values)  # the good one passes
 
     cases = [
-        ((angle[[0, 2, 1, 3, 4]], load, values), "mesh_stiffness.angle"),          # non-monotonic angle
-        ((angle, load[[0, 2, 1]], values), "mesh_stiffness.load"),                 # non-monotonic load
-        ((angle + 0.1, load, values), "mesh_stiffness.angle"),                     # does not start at 0
-        ((np.linspace(0, 7.0, 5), load, values), "mesh_stiffness.angle"),         # more than a period
-        ((angle, load - 50.0, values), "mesh_stiffness.load"),                     # negative load
-        ((angle, load, values[:, :2]), "mesh_stiffness.values"),                  # wrong shape
-        ((angle, load, values.T), "mesh_stiffness.values"),                        # transposed
+        ((angle[[0, 2, 1, 3, 4]], load, values), "mesh_stiffness.angle"),  # non-monotonic angle
+        ((angle, load[[0, 2, 1]], values), "mesh_stiffness.load"),  # non-monotonic load
+        ((angle + 0.1, load, values), "mesh_stiffness.angle"),  # does not start at 0
+        ((np.linspace(0, 7.0, 5), load, values), "mesh_stiffness.angle"),  # more than a period
+        ((angle, load - 50.0, values), "mesh_stiffness.load"),  # negative load
+        ((angle, load, values[:, :2]), "mesh_stiffness.values"),  # wrong shape
+        ((angle, load, values.T), "mesh_stiffness.values"),  # transposed
     ]
     nonperiodic = values.copy()
     nonperiodic[-1, 1] *= 1.01
@@ -313,10 +318,16 @@ def test_bad_gear_inputs_name_the_field():
     ok = dict(z1=19, z2=38, m_n=1e-3, alpha_n=20 * DEG, beta=20 * DEG, b=15e-3)
     GearPair(**ok)
     cases = [
-        (dict(m_n=0.0), "m_n"), (dict(m_n=-1e-3), "m_n"), (dict(b=0.0), "b"),
-        (dict(alpha_n=0.0), "alpha_n"), (dict(alpha_n=math.pi / 2), "alpha_n"),
-        (dict(beta=-0.1), "beta"), (dict(beta=math.pi / 2), "beta"),
-        (dict(z1=4), "z1"), (dict(z2=3), "z2"), (dict(z1=19.5), "z1"),
+        (dict(m_n=0.0), "m_n"),
+        (dict(m_n=-1e-3), "m_n"),
+        (dict(b=0.0), "b"),
+        (dict(alpha_n=0.0), "alpha_n"),
+        (dict(alpha_n=math.pi / 2), "alpha_n"),
+        (dict(beta=-0.1), "beta"),
+        (dict(beta=math.pi / 2), "beta"),
+        (dict(z1=4), "z1"),
+        (dict(z2=3), "z2"),
+        (dict(z1=19.5), "z1"),
         (dict(z2=25, internal=True), "z2"),
         (dict(x1=-3.0), "x1"),
     ]
@@ -370,11 +381,13 @@ def test_csv_round_trip(tmp_path, angle_unit, load_unit):
 
 def test_csv_documented_example(tmp_path):
     path = tmp_path / "k.csv"
-    path.write_text("# mesh stiffness [N/m]\n"
-                    "phase_deg\\load_N, 0, 500, 1500\n"
-                    "0,   1.9e8, 2.6e8, 3.3e8\n"
-                    "120, 2.1e8, 2.9e8, 3.6e8\n"
-                    "240, 2.0e8, 2.7e8, 3.4e8\n")
+    path.write_text(
+        "# mesh stiffness [N/m]\n"
+        "phase_deg\\load_N, 0, 500, 1500\n"
+        "0,   1.9e8, 2.6e8, 3.3e8\n"
+        "120, 2.1e8, 2.9e8, 3.6e8\n"
+        "240, 2.0e8, 2.7e8, 3.4e8\n"
+    )
     table = MeshStiffnessTable.from_csv(path, angle_unit="deg")
     np.testing.assert_allclose(table.angle, [0, 2 * math.pi / 3, 4 * math.pi / 3])
     assert table.evaluate(2 * math.pi / 3, 1000.0) == pytest.approx(0.5 * (2.9e8 + 3.6e8))
@@ -398,3 +411,32 @@ def test_plot_mesh_stiffness_smoke():
     assert ax.get_xlim() == (0.0, 360.0)
     fig2, ax2 = plot_mesh_stiffness(table)
     assert len(ax2.get_lines()) == 4
+
+
+def test_own_load_elastic_energy_is_the_integral_of_the_spring_force():
+    """V(φ, δ) = ∫₀^δ F(φ, s) ds against adaptive quadrature of the force, and ∂V/∂δ = F exactly (CasADi):
+    the mesh's energy account (power = dV/dt − parametric power + damping power) rests on both."""
+    from scipy.integrate import quad
+
+    sp, _ = planetary_pairs(30, 30, 90, 1.5e-3, math.radians(20.0), math.radians(15.0), 20e-3)
+    table = generate_mesh_stiffness(sp, (0.0, 20.0, 50.0, 100.0, 200.0, 400.0, 800.0, 1500.0), n_angle=32)
+    phi = 0.7
+    d = np.array([1e-8, 3e-7, 1e-6, 3e-6, 1e-5, 3e-5])  # from the first load segment to beyond the axis
+    assert float(table.own_load_force(phi, d[-1])) > table.load[-1]  # the last point is clamped
+    # the force has kinks where it passes the load axis' points (at δ_i = F_i / c(φ, F_i)): tell quad where
+    kinks = [F / float(table.evaluate(phi, F)) for F in table.load[1:]]
+
+    def integral(x):
+        inside = [k for k in kinks if 0.0 < k < x]
+        f = lambda s: float(table.own_load_force(phi, s))  # noqa: E731
+        return quad(f, 0.0, x, points=inside or None, limit=200, epsabs=0.0, epsrel=1e-12)[0]
+
+    reference = [integral(x) for x in d]
+    np.testing.assert_allclose(table.own_load_energy(phi, d), reference, rtol=1e-8)
+    a, x = ca.MX.sym("phi"), ca.MX.sym("d")
+    V = table.casadi_own_load_energy(a, x)
+    f = ca.Function("V", [a, x], [V, ca.jacobian(V, x)])
+    for di, ref in zip(d, reference):
+        v, dv = (float(o) for o in f(phi, di))
+        assert v == pytest.approx(ref, rel=1e-8)
+        assert dv == pytest.approx(float(table.own_load_force(phi, di)), rel=1e-10)

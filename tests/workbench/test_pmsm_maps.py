@@ -8,8 +8,8 @@ import math
 import casadi as ca
 import numpy as np
 import pytest
-
 from machine_data import TEST_PMSM
+
 from workbench.errors import InputError
 from workbench.maps.pmsm import (
     CLAMP_NAMES,
@@ -95,7 +95,7 @@ def test_continuous_synthetic_machine_conserves_power():
         xs = ca.SX.sym("x", 3)
         Wfun = ca.Function("W", [xs], [ca.jtimes(f(xs[0], xs[1], xs[2])[10], xs, ca.DM(xdot))])
         dWdt = float(Wfun(x))
-        balance = P_in - 1.5 * R * (i_d ** 2 + i_q ** 2) - dWdt - T * w
+        balance = P_in - 1.5 * R * (i_d**2 + i_q**2) - dWdt - T * w
         assert abs(balance) <= 1e-9 * (abs(P_in) + abs(T * w) + abs(dWdt))
         # reciprocity of the exact differential inductances
         assert abs(Ldq - Lqd) <= 1e-12 * abs(Ldd)
@@ -122,10 +122,15 @@ def test_closed_cycle_gives_zero_net_energy(syn):
     assert abs(net) < 1e-6  # J; the harmonic (ripple) work in this cycle is ~1e-3 J
     # Sensitivity: the same torque with flux tables stripped of their angle harmonics
     # is not energy consistent, and the check sees it.
-    flat = PmsmMaps(syn.i_d, syn.i_q, syn.theta,
-                    np.broadcast_to(syn.psi_d.mean(axis=2, keepdims=True), syn.shape),
-                    np.broadcast_to(syn.psi_q.mean(axis=2, keepdims=True), syn.shape),
-                    syn.T, syn.pole_pairs)
+    flat = PmsmMaps(
+        syn.i_d,
+        syn.i_q,
+        syn.theta,
+        np.broadcast_to(syn.psi_d.mean(axis=2, keepdims=True), syn.shape),
+        np.broadcast_to(syn.psi_q.mean(axis=2, keepdims=True), syn.shape),
+        syn.T,
+        syn.pole_pairs,
+    )
     net_bad, _ = _loop_work(flat)
     assert abs(net_bad) > 200 * abs(net) and abs(net_bad) > 5e-4
 
@@ -203,9 +208,13 @@ def test_torque_orders_at_the_reference_torque(syn):
 
 
 def test_ripple_design_follows_parameters():
-    par = dataclasses.replace(TEST_PMSM, ripple_orders=(60, 120),
-                              ripple_amplitudes=(0.05, 0.03), ripple_phases=(0.0, 0.0),
-                              ripple_ref_torque=20.0)
+    par = dataclasses.replace(
+        TEST_PMSM,
+        ripple_orders=(60, 120),
+        ripple_amplitudes=(0.05, 0.03),
+        ripple_phases=(0.0, 0.0),
+        ripple_ref_torque=20.0,
+    )
     m = synthetic_pmsm_maps(par, n_id=12, n_iq=40, n_theta=24)
     i_q = iq_for_torque(m, 20.0)
     orders, amp, _ = torque_spectrum(m, 0.0, i_q)
@@ -303,12 +312,23 @@ def test_mat_roundtrip_and_names(small, tmp_path):
     _same(small, read_pmsm_maps(write_pmsm_maps(small, tmp_path / "m.mat")))
     import scipy.io
 
-    scipy.io.savemat(tmp_path / "s.mat", {
-        "idVec": small.i_d, "iqVec": small.i_q, "thetaVec": np.rad2deg(small.theta),
-        "FluxD": small.psi_d, "FluxQ": small.psi_q, "Torque": small.T})
-    m = read_pmsm_maps(tmp_path / "s.mat", theta_unit="deg", pole_pairs=10,
-                          names={"i_d": "idVec", "i_q": "iqVec", "theta": "thetaVec",
-                                 "psi_d": "FluxD", "psi_q": "FluxQ", "T": "Torque"})
+    scipy.io.savemat(
+        tmp_path / "s.mat",
+        {
+            "idVec": small.i_d,
+            "iqVec": small.i_q,
+            "thetaVec": np.rad2deg(small.theta),
+            "FluxD": small.psi_d,
+            "FluxQ": small.psi_q,
+            "Torque": small.T,
+        },
+    )
+    m = read_pmsm_maps(
+        tmp_path / "s.mat",
+        theta_unit="deg",
+        pole_pairs=10,
+        names={"i_d": "idVec", "i_q": "iqVec", "theta": "thetaVec", "psi_d": "FluxD", "psi_q": "FluxQ", "T": "Torque"},
+    )
     _same(small, m, rtol=1e-12)
 
 
@@ -326,8 +346,7 @@ def test_csv_shuffled_rows_and_closed_axis(small, tmp_path):
         for j, b in enumerate(small.i_q):
             for k, t in enumerate(th):
                 kk = k % small.theta.size
-                rows.append((small.T[i, j, kk], b, np.rad2deg(t), a, small.psi_q[i, j, kk],
-                             small.psi_d[i, j, kk]))
+                rows.append((small.T[i, j, kk], b, np.rad2deg(t), a, small.psi_q[i, j, kk], small.psi_d[i, j, kk]))
     rng = np.random.default_rng(0)
     rng.shuffle(rows)
     path = tmp_path / "user.csv"
@@ -348,8 +367,7 @@ def test_csv_shuffled_rows_and_closed_axis(small, tmp_path):
 
 # --------------------------------------------------------------- bad input
 def _args(m):
-    return dict(i_d=m.i_d, i_q=m.i_q, theta=m.theta, psi_d=m.psi_d, psi_q=m.psi_q, T=m.T,
-                pole_pairs=m.pole_pairs)
+    return dict(i_d=m.i_d, i_q=m.i_q, theta=m.theta, psi_d=m.psi_d, psi_q=m.psi_q, T=m.T, pole_pairs=m.pole_pairs)
 
 
 def test_bad_inputs(small):
@@ -375,8 +393,15 @@ def test_bad_inputs(small):
     thc = np.concatenate((small.theta, [small.theta0 + small.period]))
     pd = np.concatenate((small.psi_d, small.psi_d[..., 1:2]), axis=-1)
     with pytest.raises(InputError) as e:
-        PmsmMaps(**dict(a, theta=thc, psi_d=pd, psi_q=np.concatenate((small.psi_q, small.psi_q[..., :1]), -1),
-                        T=np.concatenate((small.T, small.T[..., :1]), -1)))
+        PmsmMaps(
+            **dict(
+                a,
+                theta=thc,
+                psi_d=pd,
+                psi_q=np.concatenate((small.psi_q, small.psi_q[..., :1]), -1),
+                T=np.concatenate((small.T, small.T[..., :1]), -1),
+            )
+        )
     assert e.value.field.endswith("psi_d")
     with pytest.raises(InputError) as e:
         PmsmMaps(**dict(a, pole_pairs=2.5))
@@ -389,8 +414,7 @@ def test_bad_inputs(small):
 def test_closed_axis_is_opened(small):
     thc = np.concatenate((small.theta, [small.theta0 + small.period]))
     close = lambda v: np.concatenate((v, v[..., :1]), axis=-1)  # noqa: E731
-    m = PmsmMaps(small.i_d, small.i_q, thc, close(small.psi_d), close(small.psi_q),
-                 close(small.T), 10)
+    m = PmsmMaps(small.i_d, small.i_q, thc, close(small.psi_d), close(small.psi_q), close(small.T), 10)
     _same(small, m)
     for k in m.partials:
         assert np.allclose(m.partials[k], small.partials[k], rtol=1e-12, atol=0)

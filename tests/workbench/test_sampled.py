@@ -12,9 +12,15 @@ J, KP, KI, W_REF, FS, FC = 0.05, 0.4, 8.0, 100.0, 8000.0, 1000.0
 
 
 def speed_loop():
-    blocks = [Inertia("body", J, angle_scale=10.0, speed_scale=100.0), SpeedPI("ctrl", KP, KI, torque_max=1e3, digital=True),
-              SampleHold("hold", "N m"), TorqueActuator("motor")]
-    conns = [("body.speed", "ctrl.speed"), ("motor.flange", "body.flange")] + hold_connections("ctrl.torque", "hold", "motor.torque_ref")
+    blocks = [
+        Inertia("body", J, angle_scale=10.0, speed_scale=100.0),
+        SpeedPI("ctrl", KP, KI, torque_max=1e3, digital=True),
+        SampleHold("hold", "N m"),
+        TorqueActuator("motor"),
+    ]
+    conns = [("body.speed", "ctrl.speed"), ("motor.flange", "body.flange")] + hold_connections(
+        "ctrl.torque", "hold", "motor.torque_ref"
+    )
     return System(blocks, conns, external=["ctrl.reference"])
 
 
@@ -35,8 +41,13 @@ def recursion(n_periods, delay):
 
 @pytest.mark.parametrize("delay", [1, 0])
 def test_fast_path_matches_the_exact_recursion(delay):
-    r = simulate(speed_loop(), 0.05, FS, solver=Sampled(rate=FC, delay=delay, inner=RK4(substeps=1), periods_per_call=16),
-                 inputs={"ctrl.reference": W_REF})
+    r = simulate(
+        speed_loop(),
+        0.05,
+        FS,
+        solver=Sampled(rate=FC, delay=delay, inner=RK4(substeps=1), periods_per_call=16),
+        inputs={"ctrl.reference": W_REF},
+    )
     w = r["body.speed"][:: int(FS / FC)]
     np.testing.assert_allclose(w, recursion(50, delay), rtol=1e-10, atol=1e-9)
     # between samples the torque is held
@@ -46,8 +57,13 @@ def test_fast_path_matches_the_exact_recursion(delay):
 
 @pytest.mark.parametrize("inner", [CVODES(rtol=1e-12, atol=1e-12), IDAS(rtol=1e-12, atol=1e-12)])
 def test_fast_path_agrees_with_the_slow_reference_loop(inner):
-    fast = simulate(speed_loop(), 0.1, FS, solver=Sampled(rate=FC, inner=RK4(substeps=2), periods_per_call=32),
-                    inputs={"ctrl.reference": W_REF})
+    fast = simulate(
+        speed_loop(),
+        0.1,
+        FS,
+        solver=Sampled(rate=FC, inner=RK4(substeps=2), periods_per_call=32),
+        inputs={"ctrl.reference": W_REF},
+    )
     slow = simulate(speed_loop(), 0.1, FS, solver=Sampled(rate=FC, inner=inner), inputs={"ctrl.reference": W_REF})
     assert slow.meta["solver"]["inner"]["solver"] == inner.name  # the reference uses the integrator it was given
     for ch in ("body.speed", "body.angle", "ctrl.integral", "hold.value"):
@@ -69,3 +85,33 @@ def test_bad_rates_and_systems():
         simulate(System([Inertia("b", 1.0)]), 0.01, 8e3, solver=Sampled(rate=1e3))
     with pytest.raises(InputError, match="integrates a continuous system"):
         simulate(sys_, 0.01, 8e3, solver="idas")
+
+
+def test_a_digital_signal_that_bypasses_the_holds_is_refused():
+    """A digital controller wired straight to the plant would act continuously within each period."""
+    blocks = [
+        Inertia("body", J, angle_scale=10.0, speed_scale=100.0),
+        SpeedPI("ctrl", KP, KI, torque_max=1e3, digital=True),
+        SampleHold("hold", "N m"),
+        TorqueActuator("motor"),
+        TorqueActuator("other"),
+    ]
+    conns = [("body.speed", "ctrl.speed"), ("motor.flange", "body.flange"), ("other.flange", "body.flange")]
+    conns += hold_connections("ctrl.torque", "hold", "motor.torque_ref") + [("ctrl.torque", "other.torque_ref")]
+    sys_ = System(blocks, conns, external=["ctrl.reference"])
+    with pytest.raises(InputError) as e:
+        simulate(sys_, 0.01, 8e3, solver=Sampled(rate=1e3))
+    assert e.value.field == "ctrl.torque -> other.torque_ref" and "without a hold" in str(e.value)
+    # the hold's own pass-through output (its command before the hold) is on the digital side too
+    conns[-1] = ("hold.sampled", "other.torque_ref")
+    with pytest.raises(InputError, match="without a hold"):
+        simulate(System(blocks, conns, external=["ctrl.reference"]), 0.01, 8e3, solver=Sampled(rate=1e3))
+
+
+def test_an_inner_chunk_does_not_apply_and_is_refused():
+    with pytest.raises(InputError) as e:
+        Sampled(rate=1e3, inner=RK4(chunk=3))
+    assert e.value.field == "inner.chunk"
+    with pytest.raises(InputError) as e:
+        Sampled(rate=1e3, inner=CVODES(chunk=10))
+    assert e.value.field == "inner.chunk"

@@ -226,24 +226,25 @@ def _bad_t():
     return t
 
 
-@pytest.mark.parametrize("call, field", [
-    (lambda: signals.spectrogram(_t(), np.ones(1000), window_s=1.5), "window_s"),
-    (lambda: signals.spectrogram(_bad_t(), np.ones(1000), window_s=0.1), "t"),
-    (lambda: signals.spectrogram(_t(), np.ones(1000), window_s=0.1, scaling="psd"), "scaling"),
-    (lambda: signals.order_spectrum(_t(), np.ones(1000), np.full(1000, 3.0)), "shaft_angle"),
-    (lambda: signals.order_spectrum(_t(), np.ones(1000), 2 * _t(), revs_per_window=1),
-     "shaft_angle"),
-    (lambda: signals.order_map(_t(), np.ones(1000), 100 * _t(), revs_per_window=20),
-     "shaft_angle"),
-    (lambda: signals.order_track(_bad_t(), np.ones(1000), 100 * _t()), "t"),
-    (lambda: signals.order_track(_t(), np.ones(999), 100 * _t()), "x"),
-    (lambda: signals.resample(_t(), np.ones(1000), 100.0, f_cut=60.0), "fs_new"),
-    (lambda: signals.resample(_t(), np.ones(1000), 2000.0), "fs_new"),
-    (lambda: signals.antialias(np.ones(1000), 1000.0, 500.0), "f_cut"),
-    (lambda: signals.antialias(np.ones(1000), 0.0, 100.0), "fs"),
-    (lambda: signals.crossing_times(_t(), _t(), 1, -5.0), "f0_Hz"),
-    (lambda: signals.campbell([0.0, 1.0], 1, (5.0, 4.0)), "f0_band_Hz"),
-])
+@pytest.mark.parametrize(
+    "call, field",
+    [
+        (lambda: signals.spectrogram(_t(), np.ones(1000), window_s=1.5), "window_s"),
+        (lambda: signals.spectrogram(_bad_t(), np.ones(1000), window_s=0.1), "t"),
+        (lambda: signals.spectrogram(_t(), np.ones(1000), window_s=0.1, scaling="psd"), "scaling"),
+        (lambda: signals.order_spectrum(_t(), np.ones(1000), np.full(1000, 3.0)), "shaft_angle"),
+        (lambda: signals.order_spectrum(_t(), np.ones(1000), 2 * _t(), revs_per_window=1), "shaft_angle"),
+        (lambda: signals.order_map(_t(), np.ones(1000), 100 * _t(), revs_per_window=20), "shaft_angle"),
+        (lambda: signals.order_track(_bad_t(), np.ones(1000), 100 * _t()), "t"),
+        (lambda: signals.order_track(_t(), np.ones(999), 100 * _t()), "x"),
+        (lambda: signals.resample(_t(), np.ones(1000), 100.0, f_cut=60.0), "fs_new"),
+        (lambda: signals.resample(_t(), np.ones(1000), 2000.0), "fs_new"),
+        (lambda: signals.antialias(np.ones(1000), 1000.0, 500.0), "f_cut"),
+        (lambda: signals.antialias(np.ones(1000), 0.0, 100.0), "fs"),
+        (lambda: signals.crossing_times(_t(), _t(), 1, -5.0), "f0_Hz"),
+        (lambda: signals.campbell([0.0, 1.0], 1, (5.0, 4.0)), "f0_band_Hz"),
+    ],
+)
 def test_bad_inputs_name_the_field(call, field):
     with pytest.raises(InputError) as err:
         call()
@@ -254,8 +255,7 @@ def test_bad_inputs_name_the_field(call, field):
 def test_plots_render(runup):
     t, x, angle = runup
     spec = signals.spectrogram(t[::4], x[::4], window_s=0.02, unit="N m", db_ref=1e-3)
-    fig, ax = plot_spectrogram(spec, order_lines=(t, RUNUP_ALPHA * t, [60, 95]), f_max=3000.0,
-                               title="run-up")
+    fig, ax = plot_spectrogram(spec, order_lines=(t, RUNUP_ALPHA * t, [60, 95]), f_max=3000.0, title="run-up")
     labels = {txt.get_text() for txt in ax.texts}
     assert {"60", "95"} <= labels
     assert "dB re 0.001 N m" in fig.axes[-1].get_ylabel()

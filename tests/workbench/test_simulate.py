@@ -14,8 +14,12 @@ from workbench.solvers import STATS_KEYS, solver_options
 
 def free_inertia(J=0.5):
     """A body driven by the external torque ``body.torque`` (the actuator's command)."""
-    return System([Inertia("body", J, angle_scale=1.0, speed_scale=1.0), TorqueActuator("motor")],
-                  [("motor.flange", "body.flange")], external=["motor.torque_ref"], name="free")
+    return System(
+        [Inertia("body", J, angle_scale=1.0, speed_scale=1.0), TorqueActuator("motor")],
+        [("motor.flange", "body.flange")],
+        external=["motor.torque_ref"],
+        name="free",
+    )
 
 
 TORQUE = "motor.torque_ref"
@@ -35,9 +39,9 @@ def test_free_inertia_under_constant_torque(solver):
 def test_parameters_are_symbolic_no_rebuild():
     sys_ = free_inertia()
     r1 = simulate(sys_, 1.0, 100.0, inputs={TORQUE: 1.0})
-    built = dict(sys_._cache)
+    built = sys_.cached_keys()
     r2 = simulate(sys_, 1.0, 100.0, inputs={TORQUE: 1.0}, params={"body.J": 0.25})
-    assert sys_._cache == built  # nothing new was built for the second run
+    assert sys_.cached_keys() == built  # nothing new was built for the second run
     assert r1["body.speed"][-1] == pytest.approx(2.0, rel=1e-8)
     assert r2["body.speed"][-1] == pytest.approx(4.0, rel=1e-8)
     assert r2.meta["parameters"]["body.J"] == {"value": 0.25, "unit": "kg m^2"}
@@ -63,10 +67,17 @@ def test_progress_callback_reaches_the_end():
     assert all(te == 0.5 for _, te in seen)
 
 
-@pytest.mark.parametrize("kwargs, field", [
-    ({"t_end": 0.0}, "t_end"), ({"t_end": -1.0}, "t_end"), ({"t_end": math.inf}, "t_end"),
-    ({"fs": 0.0}, "fs"), ({"fs": -5.0}, "fs"), ({"fs": 3.3}, "fs"),
-])
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"t_end": 0.0}, "t_end"),
+        ({"t_end": -1.0}, "t_end"),
+        ({"t_end": math.inf}, "t_end"),
+        ({"fs": 0.0}, "fs"),
+        ({"fs": -5.0}, "fs"),
+        ({"fs": 3.3}, "fs"),
+    ],
+)
 def test_bad_grid_is_an_error(kwargs, field):
     args = {"t_end": 1.0, "fs": 100.0} | kwargs
     with pytest.raises(InputError) as e:
@@ -90,7 +101,9 @@ def test_bad_options_and_names():
 
 
 def test_an_option_a_backend_does_not_take_is_an_error():
-    with pytest.raises(InputError, match="option 'rtol' does not apply to solver 'rk4'; its options are: max_step") as e:
+    with pytest.raises(
+        InputError, match="option 'rtol' does not apply to solver 'rk4'; its options are: max_step"
+    ) as e:
         simulate(free_inertia(), 1.0, 10.0, solver="rk4", rtol=1e-8)
     assert e.value.field == "rtol"
     with pytest.raises(InputError, match="option 'max_step_size' does not apply to solver 'idas'"):
@@ -127,11 +140,15 @@ def test_solver_failure_says_when_and_keeps_the_partial_result():
     with pytest.raises(SolverError) as e:
         simulate(System([BlowUp("b")]), 2.0, 100.0, chunk=10)
     err = e.value
-    assert 0.8 <= err.t_reached < 1.0
-    assert "between t = 0.9" in str(err) and "kept up to t = 0.9" in str(err)
+    # x = 1/(1 - t) blows up at t = 1: the failing chunk is retried in shorter ones, so every sample before the
+    # blow-up is kept, not only those of the chunks before it
+    assert err.t_reached == pytest.approx(0.99)
+    assert "between t = 0.99 s and 1 s" in str(err) and "kept up to t = 0.99" in str(err)
     part = err.partial
     assert part.t[-1] == pytest.approx(err.t_reached)
-    np.testing.assert_allclose(part["b.x"], 1.0 / (1.0 - part.t), rtol=1e-4)
+    early = part.t <= 0.9  # (near the singularity the global error grows as x²; the solver's tolerance is local)
+    np.testing.assert_allclose(part["b.x"][early], 1.0 / (1.0 - part.t[early]), rtol=1e-4)
+    np.testing.assert_allclose(part["b.x"], 1.0 / (1.0 - part.t), rtol=2e-3)
     assert "IDASolve returned" in str(err)  # the solver's own verdict is passed on
     assert "failed" in part.meta
 

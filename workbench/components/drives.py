@@ -49,10 +49,16 @@ class _Drive(Composite):
 
     def _common_connections(self) -> list[tuple[str, str]]:
         n = self.name
-        conns = [(f"{n}.shaft", f"{n}.machine.rotor"), (f"{n}.inverter.ac", f"{n}.machine.ac"),
-                 (f"{n}.machine.i_d", f"{n}.control.i_d"), (f"{n}.machine.i_q", f"{n}.control.i_q"),
-                 (f"{n}.machine.speed", f"{n}.control.speed"),
-                 (f"{n}.u_dc", f"{n}.inverter.u_dc"), (f"{n}.u_dc", f"{n}.control.u_dc"), (f"{n}.inverter.i_dc", f"{n}.i_dc")]
+        conns = [
+            (f"{n}.shaft", f"{n}.machine.rotor"),
+            (f"{n}.inverter.ac", f"{n}.machine.ac"),
+            (f"{n}.machine.i_d", f"{n}.control.i_d"),
+            (f"{n}.machine.i_q", f"{n}.control.i_q"),
+            (f"{n}.machine.speed", f"{n}.control.speed"),
+            (f"{n}.u_dc", f"{n}.inverter.u_dc"),
+            (f"{n}.u_dc", f"{n}.control.u_dc"),
+            (f"{n}.inverter.i_dc", f"{n}.i_dc"),
+        ]
         for c, plant, _ in self.commands:
             if self.digital:
                 conns += hold_connections(f"{n}.control.{c}", f"{n}.hold_{c}", f"{n}.{plant}")
@@ -61,8 +67,7 @@ class _Drive(Composite):
         return conns
 
     def _dc_ports(self) -> tuple[list[Port], list[Port]]:
-        return ([Port("u_dc", "V", doc="DC-link voltage")],
-                [Port("i_dc", "A", doc="DC current drawn by the inverter")])
+        return ([Port("u_dc", "V", doc="DC-link voltage")], [Port("i_dc", "A", doc="DC current drawn by the inverter")])
 
 
 class PmsmDrive(_Drive):
@@ -88,8 +93,17 @@ class PmsmDrive(_Drive):
 
     commands = (("u_d", "inverter.u_d_ref", "V"), ("u_q", "inverter.u_q_ref", "V"))
 
-    def __init__(self, name: str, maps, R_s: float, design: PmsmCurrentControlDesign, *, digital: bool = True,
-                 method: str = "linear", J_rotor: float = 0.0):
+    def __init__(
+        self,
+        name: str,
+        maps,
+        R_s: float,
+        design: PmsmCurrentControlDesign,
+        *,
+        digital: bool = True,
+        method: str = "linear",
+        J_rotor: float = 0.0,
+    ):
         super().__init__(name, digital)
         self.machine = PmsmEdq(f"{name}.machine", maps, R_s, method=method, J_rotor=J_rotor)
         self.control = PmsmTorqueControl(f"{name}.control", design, digital=digital)
@@ -101,13 +115,20 @@ class PmsmDrive(_Drive):
         return [Port("torque_ref", "N m", doc="torque reference"), *self._dc_ports()[0]]
 
     def outputs(self):
-        return [Port("torque", "N m", doc="air-gap torque on the rotor"), Port("current", "A", doc="current magnitude"),
-                *self._dc_ports()[1]]
+        return [
+            Port("torque", "N m", doc="air-gap torque on the rotor"),
+            Port("current", "A", doc="current magnitude"),
+            *self._dc_ports()[1],
+        ]
 
     def connections(self):
         n = self.name
-        return [(f"{n}.torque_ref", f"{n}.control.torque_ref"), (f"{n}.machine.torque", f"{n}.torque"),
-                (f"{n}.machine.current", f"{n}.current"), *self._common_connections()]
+        return [
+            (f"{n}.torque_ref", f"{n}.control.torque_ref"),
+            (f"{n}.machine.torque", f"{n}.torque"),
+            (f"{n}.machine.current", f"{n}.current"),
+            *self._common_connections(),
+        ]
 
 
 class InductionDrive(_Drive):
@@ -126,8 +147,11 @@ class InductionDrive(_Drive):
     digital : bool
     """
 
-    commands = (("u_d", "inverter.u_d_ref", "V"), ("u_q", "inverter.u_q_ref", "V"),
-                ("frame_speed", "machine.frame_speed", "rad/s"))
+    commands = (
+        ("u_d", "inverter.u_d_ref", "V"),
+        ("u_q", "inverter.u_q_ref", "V"),
+        ("frame_speed", "machine.frame_speed", "rad/s"),
+    )
 
     def __init__(self, name: str, machine: InductionMachineParams, design: InductionFocDesign, *, digital: bool = True):
         super().__init__(name, digital)
@@ -141,14 +165,23 @@ class InductionDrive(_Drive):
         return [Port("speed_ref", "rad/s", doc="speed reference"), *self._dc_ports()[0]]
 
     def outputs(self):
-        return [Port("torque", "N m", doc="air-gap torque on the rotor"), Port("flux", "Wb", doc="rotor flux magnitude"),
-                Port("current", "A", doc="stator current magnitude"),
-                Port("torque_ref", "N m", doc="torque reference of the speed controller"),
-                Port("flux_ref", "Wb", doc="rotor-flux reference"), *self._dc_ports()[1]]
+        return [
+            Port("torque", "N m", doc="air-gap torque on the rotor"),
+            Port("flux", "Wb", doc="rotor flux magnitude"),
+            Port("current", "A", doc="stator current magnitude"),
+            Port("torque_ref", "N m", doc="torque reference of the speed controller"),
+            Port("flux_ref", "Wb", doc="rotor-flux reference"),
+            *self._dc_ports()[1],
+        ]
 
     def connections(self):
         n = self.name
-        return [(f"{n}.speed_ref", f"{n}.control.speed_ref"), (f"{n}.machine.torque", f"{n}.torque"),
-                (f"{n}.machine.flux", f"{n}.flux"), (f"{n}.machine.current", f"{n}.current"),
-                (f"{n}.control.torque_ref", f"{n}.torque_ref"), (f"{n}.control.flux_ref", f"{n}.flux_ref"),
-                *self._common_connections()]
+        return [
+            (f"{n}.speed_ref", f"{n}.control.speed_ref"),
+            (f"{n}.machine.torque", f"{n}.torque"),
+            (f"{n}.machine.flux", f"{n}.flux"),
+            (f"{n}.machine.current", f"{n}.current"),
+            (f"{n}.control.torque_ref", f"{n}.torque_ref"),
+            (f"{n}.control.flux_ref", f"{n}.flux_ref"),
+            *self._common_connections(),
+        ]

@@ -196,14 +196,11 @@ class GearPair:
         object.__setattr__(self, "addendum", _check_positive("addendum", self.addendum, "(coefficient)"))
         object.__setattr__(self, "internal", bool(self.internal))
         if self.centre_distance is not None:
-            object.__setattr__(
-                self, "centre_distance", _check_positive("centre_distance", self.centre_distance, "m")
-            )
+            object.__setattr__(self, "centre_distance", _check_positive("centre_distance", self.centre_distance, "m"))
             if self.centre_distance <= self.reference_centre_distance * math.cos(self.alpha_t):
                 raise InputError(
                     "centre_distance",
-                    "centre distance is too small: the base circles would overlap "
-                    "(cos(alpha_wt) > 1)",
+                    "centre distance is too small: the base circles would overlap (cos(alpha_wt) > 1)",
                 )
         self._check_tips()
 
@@ -364,11 +361,24 @@ class GearPair:
     def summary(self) -> dict:
         """The derived quantities as a dict (SI units), for reports."""
         names = (
-            "transverse_module", "alpha_t", "beta_b", "pitch_radius1", "pitch_radius2",
-            "base_radius1", "base_radius2", "tip_radius1", "tip_radius2",
-            "working_centre_distance", "working_pressure_angle", "base_pitch_t",
-            "path_of_contact", "eps_alpha", "eps_beta", "eps_gamma",
-            "virtual_teeth1", "virtual_teeth2",
+            "transverse_module",
+            "alpha_t",
+            "beta_b",
+            "pitch_radius1",
+            "pitch_radius2",
+            "base_radius1",
+            "base_radius2",
+            "tip_radius1",
+            "tip_radius2",
+            "working_centre_distance",
+            "working_pressure_angle",
+            "base_pitch_t",
+            "path_of_contact",
+            "eps_alpha",
+            "eps_beta",
+            "eps_gamma",
+            "virtual_teeth1",
+            "virtual_teeth2",
         )
         return {n: getattr(self, n) for n in names}
 

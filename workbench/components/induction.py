@@ -42,7 +42,6 @@ u_q i_q) is drawn from the inverter (connector ``ac``);
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass
 
 import casadi as ca
@@ -122,8 +121,12 @@ def steady_state_torque(prm: InductionMachineParams, u_amplitude: float, w_s: fl
     """
     w_slip = w_s - w_r
     if w_slip == 0:
-        return {"torque": 0.0, "i_s": abs(u_amplitude / (prm.R_s + 1j * w_s * (prm.L_sigma + prm.L_M))),
-                "psi_R": abs(u_amplitude * prm.L_M / (prm.R_s + 1j * w_s * (prm.L_sigma + prm.L_M))), "slip": 0.0}
+        return {
+            "torque": 0.0,
+            "i_s": abs(u_amplitude / (prm.R_s + 1j * w_s * (prm.L_sigma + prm.L_M))),
+            "psi_R": abs(u_amplitude * prm.L_M / (prm.R_s + 1j * w_s * (prm.L_sigma + prm.L_M))),
+            "slip": 0.0,
+        }
     zm = 1j * w_s * prm.L_M
     zr = prm.R_R * w_s / w_slip
     Z = prm.R_s + 1j * w_s * prm.L_sigma + zm * zr / (zm + zr)
@@ -162,8 +165,15 @@ class InductionMachine(Block):
         The dq frame: set by the input ``frame_speed``, or stator-fixed.
     """
 
-    def __init__(self, name: str, params: InductionMachineParams, *, frame: str = "input",
-                 current_scale: float = 100.0, flux_scale: float = 0.01):
+    def __init__(
+        self,
+        name: str,
+        params: InductionMachineParams,
+        *,
+        frame: str = "input",
+        current_scale: float = 100.0,
+        flux_scale: float = 0.01,
+    ):
         if frame not in ("input", "stationary"):
             raise InputError(f"{name}.frame", f"must be 'input' or 'stationary', got {frame!r}")
         self.frame = frame

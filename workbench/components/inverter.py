@@ -109,7 +109,11 @@ class DcLink(Block):
         super().__init__(name, **vals)
 
     def states(self):
-        return [Variable("u_dc", "V", "U0", 50.0, "DC-link voltage", kind="electrical")] if self.mode == "capacitor" else []
+        return (
+            [Variable("u_dc", "V", "U0", 50.0, "DC-link voltage", kind="electrical")]
+            if self.mode == "capacitor"
+            else []
+        )
 
     def algebraics(self):
         return [Variable("u_dc", "V", "U0", 50.0, "DC-link voltage")] if self.mode == "resistive" else []
@@ -118,8 +122,10 @@ class DcLink(Block):
         return [dc_port("dc", imposes="voltage")]
 
     def parameters(self):
-        p = [Parameter("U0", 1.0, "V", 1e-6, 1e5, "source voltage"),
-             Parameter("R_source", 0.0, "Ohm", 0.0, 1e6, "source resistance")]
+        p = [
+            Parameter("U0", 1.0, "V", 1e-6, 1e5, "source voltage"),
+            Parameter("R_source", 0.0, "Ohm", 0.0, 1e6, "source resistance"),
+        ]
         if self.mode == "capacitor":
             p.append(Parameter("C", 1e-3, "F", 1e-12, 1e3, "DC-link capacitance"))
         return p

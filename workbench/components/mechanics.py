@@ -11,11 +11,12 @@ in kg m².
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable, Mapping
 
 import casadi as ca
 
 from workbench.block import Block, Body, Elastic, Equations, Flange, Parameter, Port, Symbols, Variable
+from workbench.checks import is_real
 from workbench.errors import InputError
 
 
@@ -45,9 +46,10 @@ class Inertia(Block):
         Roles other parts of the workbench read (e.g. ``("planet",)``).
     """
 
-    def __init__(self, name: str, J: float, *, angle_scale: float = 1.0e3, speed_scale: float = 1.0e3,
-                 tags: tuple[str, ...] = ()):
-        if not isinstance(J, (int, float)) or not J > 0:
+    def __init__(
+        self, name: str, J: float, *, angle_scale: float = 1.0e3, speed_scale: float = 1.0e3, tags: tuple[str, ...] = ()
+    ):
+        if not is_real(J) or not J > 0:
             raise InputError(f"{name}.J", f"moment of inertia must be > 0 kg m², got {J!r}")
         self._body = (angle_scale, speed_scale, tuple(tags))
         super().__init__(name, J=J)
@@ -60,19 +62,22 @@ class Inertia(Block):
         return [Body("flange", self.name, a, w, tags)]
 
     def parameters(self):
-        return [Parameter("J", 1.0, "kg m^2", 1e-12, 1e6, "moment of inertia")]
+        return [Parameter("J", 1.0, "kg m^2", 1e-12, 1e12, "moment of inertia")]
 
     def outputs(self):
-        return [Port("kinetic_energy", "J", doc="rotational kinetic energy of this body"),
-                Port("power_in", "W", doc="rate of its kinetic energy, J accel speed")]
+        return [
+            Port("kinetic_energy", "J", doc="rotational kinetic energy of this body"),
+            Port("power_in", "W", doc="rate of its kinetic energy, J accel speed"),
+        ]
 
     def equations(self, s: Symbols) -> Equations:
         J, f = s.p["J"], s.flange("flange")
-        return Equations(inertia={"flange": J},
-                         out={"kinetic_energy": 0.5 * J * f.speed**2, "power_in": J * f.accel * f.speed})
+        return Equations(
+            inertia={"flange": J}, out={"kinetic_energy": 0.5 * J * f.speed**2, "power_in": J * f.accel * f.speed}
+        )
 
 
-SpeedProfile = Callable[[ca.MX, dict], tuple[ca.MX, ca.MX, ca.MX]]
+SpeedProfile = Callable[[ca.MX, Mapping], tuple[ca.MX, ca.MX, ca.MX]]
 """A prescribed motion: ``(t, params) -> (angle, speed, accel)`` as CasADi expressions."""
 
 
@@ -106,7 +111,7 @@ class MotionTarget(Block):
     """
 
     def __init__(self, name: str, J: float = 0.0, speed: float = 0.0, profile: SpeedProfile | None = None):
-        if not isinstance(J, (int, float)) or J < 0:
+        if not is_real(J) or J < 0:
             raise InputError(f"{name}.J", f"moment of inertia must be >= 0 kg m², got {J!r}")
         self._profile = profile
         super().__init__(name, J=J, speed=speed)
@@ -116,7 +121,7 @@ class MotionTarget(Block):
 
     def parameters(self):
         return [
-            Parameter("J", 0.0, "kg m^2", 0.0, 1e6, "moment of inertia of the driven body"),
+            Parameter("J", 0.0, "kg m^2", 0.0, 1e12, "moment of inertia of the driven body"),
             Parameter("speed", 0.0, "rad/s", doc="constant prescribed speed"),
         ]
 
@@ -138,8 +143,10 @@ class MotionTarget(Block):
         f = s.flange("flange")
         torque = f.inertia * accel - f.torque_others
         return Equations(
-            inertia={"flange": s.p["J"]}, motion={"flange": (angle, speed, accel)},
-            out={"angle": angle, "speed": speed, "accel": accel, "torque": torque, "power_in": torque * speed})
+            inertia={"flange": s.p["J"]},
+            motion={"flange": (angle, speed, accel)},
+            out={"angle": angle, "speed": speed, "accel": accel, "torque": torque, "power_in": torque * speed},
+        )
 
 
 class Fixed(Block):
@@ -173,8 +180,10 @@ class TorqueActuator(Block):
         return [Port("torque_ref", "N m", doc="torque command")]
 
     def outputs(self):
-        return [Port("torque", "N m", doc="torque applied to the shaft"),
-                Port("power", "W", doc="mechanical power delivered to the shaft")]
+        return [
+            Port("torque", "N m", doc="torque applied to the shaft"),
+            Port("power", "W", doc="mechanical power delivered to the shaft"),
+        ]
 
     def equations(self, s: Symbols) -> Equations:
         T = s.u["torque_ref"]
@@ -245,25 +254,36 @@ class SpringDamper(Block):
         return [Variable("twist", "rad", 0.0, self._scale, "twist of b against a", kind="mechanical")]
 
     def parameters(self):
-        return [Parameter("c", 1e4, "N m/rad", 0.0, 1e12, "torsional stiffness"),
-                Parameter("d", 0.0, "N m s/rad", 0.0, 1e9, "torsional damping")]
+        return [
+            Parameter("c", 1e4, "N m/rad", 0.0, 1e12, "torsional stiffness"),
+            Parameter("d", 0.0, "N m s/rad", 0.0, 1e9, "torsional damping"),
+        ]
 
     def elastic(self):
         return [Elastic("twist", "spring_torque", kind="shaft")]
 
     def outputs(self):
-        return [Port("torque", "N m", doc="transmitted torque c twist + d rate"),
-                Port("spring_torque", "N m", doc="elastic part c twist"),
-                Port("elastic_energy", "J", doc="c twist^2 / 2"),
-                Port("damping_power", "W", doc="power dissipated in the damper")]
+        return [
+            Port("torque", "N m", doc="transmitted torque c twist + d rate"),
+            Port("spring_torque", "N m", doc="elastic part c twist"),
+            Port("elastic_energy", "J", doc="c twist^2 / 2"),
+            Port("damping_power", "W", doc="power dissipated in the damper"),
+        ]
 
     def equations(self, s: Symbols) -> Equations:
         rate = s.flange("b").speed - s.flange("a").speed
         spring = s.p["c"] * s.x["twist"]
         tau = spring + s.p["d"] * rate
-        return Equations(ode={"twist": rate}, torque={"a": -tau, "b": tau},
-                         out={"torque": tau, "spring_torque": spring, "elastic_energy": 0.5 * spring * s.x["twist"],
-                              "damping_power": s.p["d"] * rate**2})
+        return Equations(
+            ode={"twist": rate},
+            torque={"a": -tau, "b": tau},
+            out={
+                "torque": tau,
+                "spring_torque": spring,
+                "elastic_energy": 0.5 * spring * s.x["twist"],
+                "damping_power": s.p["d"] * rate**2,
+            },
+        )
 
 
 class Damper(Block):

@@ -92,9 +92,22 @@ class IdealPlanetaryGear(Block):
         Nominal planet angle (rad) and speed (rad/s) for the solver.
     """
 
-    def __init__(self, name: str, z_sun: int, z_planet: int, z_ring: int, n_planets: int = 3, *,
-                 m_n: float = 1.0e-3, beta: float = 0.0, J_planet: float = 0.0, m_planet: float = 0.0,
-                 baumgarte: float = 200.0, planet_angle_scale: float = 1.0e3, planet_speed_scale: float = 1.0e3):
+    def __init__(
+        self,
+        name: str,
+        z_sun: int,
+        z_planet: int,
+        z_ring: int,
+        n_planets: int = 3,
+        *,
+        m_n: float = 1.0e-3,
+        beta: float = 0.0,
+        J_planet: float = 0.0,
+        m_planet: float = 0.0,
+        baumgarte: float = 200.0,
+        planet_angle_scale: float = 1.0e3,
+        planet_speed_scale: float = 1.0e3,
+    ):
         check_planetary_teeth(z_sun, z_planet, z_ring, n_planets)
         if not m_n > 0:
             raise InputError(f"{name}.m_n", f"normal module must be > 0 m, got {m_n!r}")
@@ -131,7 +144,10 @@ class IdealPlanetaryGear(Block):
         return prm
 
     def algebraics(self):
-        f = [Variable(f"lambda_{p}", "N", 0.0, 100.0, f"constraint force of the sun–{p} rolling condition") for p in self.planets]
+        f = [
+            Variable(f"lambda_{p}", "N", 0.0, 100.0, f"constraint force of the sun–{p} rolling condition")
+            for p in self.planets
+        ]
         return f + [Variable("lambda_ring", "N", 0.0, 100.0, "constraint force of the sun–ring rolling condition")]
 
     def outputs(self):
@@ -151,14 +167,14 @@ class IdealPlanetaryGear(Block):
         w = {r: f.speed for r, f in fl.items()}
         a = {r: f.accel for r, f in fl.items()}
         torque = {r: 0 for r in self.roles}
-        alg = {}
+        alg: dict[str, ca.MX] = {}
         for lam_name, row in self._rows():
             lam = s.z[lam_name]
             for role, g in row.items():
                 torque[role] = torque[role] + g * lam
             speed_c = sum(g * w[r] for r, g in row.items())
             accel_c = sum(g * a[r] for r, g in row.items())
-            alg[lam_name.replace("lambda_", "rolling_")] = accel_c + self._kappa * speed_c
+            alg[lam_name.replace("lambda_", "rolling_")] = ca.MX(accel_c + self._kappa * speed_c)
         i0 = stationary_ratio(self.z_sun, self.z_ring)
         out = {f"{r}_torque": torque[r] + 0 * s.t for r in self.roles}
         out["willis_residual"] = (w["sun"] - w["carrier"]) - i0 * (w["ring"] - w["carrier"])
@@ -270,8 +286,11 @@ class PlanetBearing(Block):
         return [Parameter("m_planet", 0.0, "kg", 0.0, 1e3, "planet mass (orbital inertia)")]
 
     def inputs(self):
-        return [Port(f"{m}_{c}", "N", doc=f"{c} force of the {m} mesh on the planet")
-                for m in ("sp", "rp") for c in ("F_t", "F_r", "F_a")]
+        return [
+            Port(f"{m}_{c}", "N", doc=f"{c} force of the {m} mesh on the planet")
+            for m in ("sp", "rp")
+            for c in ("F_t", "F_r", "F_a")
+        ]
 
     def outputs(self):
         return [
@@ -285,12 +304,15 @@ class PlanetBearing(Block):
         u = s.u
         Ft = u["sp_F_t"] + u["rp_F_t"]
         Fr = u["sp_F_r"] + u["rp_F_r"]
-        return Equations(inertia={"carrier": s.p["m_planet"] * self.r_carrier**2}, out={
-            "F_tangential": Ft,
-            "F_radial": Fr,
-            "F_axial": u["sp_F_a"] - u["rp_F_a"],
-            "force": ca.sqrt(Ft**2 + Fr**2),
-        })
+        return Equations(
+            inertia={"carrier": s.p["m_planet"] * self.r_carrier**2},
+            out={
+                "F_tangential": Ft,
+                "F_radial": Fr,
+                "F_axial": u["sp_F_a"] - u["rp_F_a"],
+                "force": ca.sqrt(Ft**2 + Fr**2),
+            },
+        )
 
 
 class MemberTorques(Block):
@@ -349,11 +371,27 @@ class DynamicPlanetaryGear(Composite):
         Further :class:`GearMesh` keyword arguments (D, backlash, scale, …).
     """
 
-    def __init__(self, name: str, pair_sp, pair_rp, n_planets: int, table_sp, table_rp, *, J_planet: float,
-                 m_planet: float = 0.0, phasing: str = "in-phase", planet_angles=None,
-                 tangential_errors=None, radial_errors=None, load_key_gain: float | None = None,
-                 load_key_unit: str = "N m", planet_angle_scale: float = 1.0e3, planet_speed_scale: float = 1.0e3,
-                 **mesh_options):
+    def __init__(
+        self,
+        name: str,
+        pair_sp,
+        pair_rp,
+        n_planets: int,
+        table_sp,
+        table_rp,
+        *,
+        J_planet: float,
+        m_planet: float = 0.0,
+        phasing: str = "in-phase",
+        planet_angles=None,
+        tangential_errors=None,
+        radial_errors=None,
+        load_key_gain: float | None = None,
+        load_key_unit: str = "N m",
+        planet_angle_scale: float = 1.0e3,
+        planet_speed_scale: float = 1.0e3,
+        **mesh_options,
+    ):
         from workbench.components.mechanics import Inertia
         from workbench.components.mesh import GearMesh
         from workbench.control.basic import Gain
@@ -379,19 +417,42 @@ class DynamicPlanetaryGear(Composite):
         own = load_key_gain is None
         self.load_key_gain, self._key_unit = load_key_gain, load_key_unit
         self._members: list[Block] = [
-            Inertia(f"{name}.{p}", J_planet, angle_scale=planet_angle_scale, speed_scale=planet_speed_scale, tags=("planet",))
-            for p in self.planets]
-        for k, p in enumerate(self.planets):
-            off_sp, off_rp = position_error_offsets(pair_sp, pair_rp, errs["tangential_errors"][k], errs["radial_errors"][k])
+            Inertia(
+                f"{name}.{p}",
+                J_planet,
+                angle_scale=planet_angle_scale,
+                speed_scale=planet_speed_scale,
+                tags=("planet",),
+            )
+            for p in self.planets
+        ]
+        for k in range(n_planets):
+            off_sp, off_rp = position_error_offsets(
+                pair_sp, pair_rp, errs["tangential_errors"][k], errs["radial_errors"][k]
+            )
             self._members += [
-                GearMesh(f"{name}.sp{k + 1}", pair_sp, table_sp, phase=self.phase_sp[k], offset=off_sp,
-                         own_load_key=own, **mesh_options),
-                GearMesh(f"{name}.rp{k + 1}", pair_rp, table_rp, phase=self.phase_rp[k], offset=off_rp,
-                         own_load_key=own, **mesh_options),
+                GearMesh(
+                    f"{name}.sp{k + 1}",
+                    pair_sp,
+                    table_sp,
+                    phase=self.phase_sp[k],
+                    offset=off_sp,
+                    own_load_key=own,
+                    **mesh_options,
+                ),
+                GearMesh(
+                    f"{name}.rp{k + 1}",
+                    pair_rp,
+                    table_rp,
+                    phase=self.phase_rp[k],
+                    offset=off_rp,
+                    own_load_key=own,
+                    **mesh_options,
+                ),
                 PlanetBearing(f"{name}.bearing{k + 1}", self.r_carrier, m_planet),
             ]
         self._members.append(MemberTorques(f"{name}.torques"))
-        if not own:
+        if load_key_gain is not None:
             self._members.append(Gain(f"{name}.load_key", load_key_gain, unit_in=load_key_unit, unit_out="N"))
 
     @property
@@ -408,7 +469,9 @@ class DynamicPlanetaryGear(Composite):
     def inputs(self):
         if self.load_key_gain is None:
             return []
-        return [Port("load_key_signal", self._key_unit, doc="signal the stiffness tables are keyed by (through the gain)")]
+        return [
+            Port("load_key_signal", self._key_unit, doc="signal the stiffness tables are keyed by (through the gain)")
+        ]
 
     def outputs(self):
         return [Port(f"{m}_torque", "N m", doc=f"torque of the gear on the {m}") for m in MEMBERS]
@@ -419,10 +482,16 @@ class DynamicPlanetaryGear(Composite):
         for k, p in enumerate(self.planets):
             for side, wheel in (("sp", "sun"), ("rp", "ring")):
                 mesh = f"{n}.{side}{k + 1}"
-                conns += [(f"{n}.{wheel}", f"{mesh}.wheel"), (f"{n}.{p}.flange", f"{mesh}.planet"),
-                          (f"{n}.carrier", f"{mesh}.carrier")]
+                conns += [
+                    (f"{n}.{wheel}", f"{mesh}.wheel"),
+                    (f"{n}.{p}.flange", f"{mesh}.planet"),
+                    (f"{n}.carrier", f"{mesh}.carrier"),
+                ]
                 conns += [(f"{mesh}.{f}", f"{n}.bearing{k + 1}.{side}_{f}") for f in ("F_t", "F_r", "F_a")]
-                conns += [(f"{mesh}.wheel_torque", f"{n}.torques.{wheel}"), (f"{mesh}.carrier_torque", f"{n}.torques.carrier")]
+                conns += [
+                    (f"{mesh}.wheel_torque", f"{n}.torques.{wheel}"),
+                    (f"{mesh}.carrier_torque", f"{n}.torques.carrier"),
+                ]
                 if self.load_key_gain is not None:
                     conns.append((f"{n}.load_key.y", f"{mesh}.load_key"))
             conns.append((f"{n}.carrier", f"{n}.bearing{k + 1}.carrier"))

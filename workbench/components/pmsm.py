@@ -96,8 +96,17 @@ class PmsmEdq(Block):
         is connected to).
     """
 
-    def __init__(self, name: str, maps: PmsmMaps, R_s: float, *, method: str = "bspline",
-                 magnetic_energy: ca.Function | None = None, current_scale: float = 100.0, J_rotor: float = 0.0):
+    def __init__(
+        self,
+        name: str,
+        maps: PmsmMaps,
+        R_s: float,
+        *,
+        method: str = "bspline",
+        magnetic_energy: ca.Function | None = None,
+        current_scale: float = 100.0,
+        J_rotor: float = 0.0,
+    ):
         if not isinstance(maps, PmsmMaps):
             raise InputError(f"{name}.maps", f"expected a PmsmMaps, got {type(maps).__name__}")
         if method not in ("bspline", "linear"):
@@ -121,7 +130,9 @@ class PmsmEdq(Block):
 
     def states(self):
         return [
-            Variable("i_d", "A", 0.0, self._iscale, "d-axis current (rotor frame, amplitude invariant)", kind="electrical"),
+            Variable(
+                "i_d", "A", 0.0, self._iscale, "d-axis current (rotor frame, amplitude invariant)", kind="electrical"
+            ),
             Variable("i_q", "A", 0.0, self._iscale, "q-axis current", kind="electrical"),
         ]
 
@@ -207,7 +218,7 @@ class PmsmEdq(Block):
             f = self.magnetic_energy
             names = [f.name_out(k) for k in range(f.n_out())]
             res = f(i_d, i_q, theta)
-            res = res if isinstance(res, (list, tuple)) else [res]
-            out["magnetic_energy"] = res[names.index("W_mag")] if "W_mag" in names else res[0]
+            values = list(res) if isinstance(res, (list, tuple)) else [res]
+            out["magnetic_energy"] = values[names.index("W_mag")] if "W_mag" in names else values[0]
         inertia = {"rotor": s.p["J_rotor"]} if self._has_rotor else {}
         return Equations(ode={"i_d": did, "i_q": diq}, out=out, torque={"rotor": -T}, inertia=inertia)

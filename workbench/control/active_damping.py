@@ -44,14 +44,24 @@ class ActiveDamping(Block):
         Runs sampled with the drive's digital control.
     """
 
-    def __init__(self, name: str, K: float = 0.0, f_hp: float = 100.0, *, speed_scale: float = 250.0,
-                 digital: bool = False):
+    def __init__(
+        self, name: str, K: float = 0.0, f_hp: float = 100.0, *, speed_scale: float = 250.0, digital: bool = False
+    ):
         self._speed_scale = speed_scale
         self.digital = bool(digital)
         super().__init__(name, K=K, f_hp=f_hp)
 
     def states(self):
-        return [Variable("x_lp", "rad/s", 0.0, self._speed_scale, "low-passed speed (the high-pass is speed - x_lp)", kind="control")]
+        return [
+            Variable(
+                "x_lp",
+                "rad/s",
+                0.0,
+                self._speed_scale,
+                "low-passed speed (the high-pass is speed - x_lp)",
+                kind="control",
+            )
+        ]
 
     def parameters(self):
         return [
@@ -76,5 +86,7 @@ class ActiveDamping(Block):
         K, w_hp = s.p["K"], 2.0 * math.pi * s.p["f_hp"]
         w, x = s.u["speed"], s.x["x_lp"]
         damping = -K * (w - x)
-        return Equations(ode={"x_lp": w_hp * (w - x)},
-                         out={"torque_ref_out": s.u["torque_ref_in"] + damping + s.p["inject"], "damping_torque": damping})
+        return Equations(
+            ode={"x_lp": w_hp * (w - x)},
+            out={"torque_ref_out": s.u["torque_ref_in"] + damping + s.p["inject"], "damping_torque": damping},
+        )

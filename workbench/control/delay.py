@@ -38,7 +38,9 @@ class PadeDelay(Block):
         super().__init__(name, tau=tau)
 
     def states(self):
-        return [Variable("x", self._unit, 0.0, self._scale, "Padé delay state (steady state: the input)", kind="control")]
+        return [
+            Variable("x", self._unit, 0.0, self._scale, "Padé delay state (steady state: the input)", kind="control")
+        ]
 
     def parameters(self):
         return [Parameter("tau", 1e-4, "s", 1e-12, 1e3, "delay")]

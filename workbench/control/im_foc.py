@@ -48,8 +48,8 @@ the controller states, hold ``u`` (after the delay) and update every state by
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Mapping
 
 import casadi as ca
 import numpy as np
@@ -113,12 +113,22 @@ class InductionFocDesign:
     def gains(self) -> dict:
         m, wc = self.machine, self.current_bandwidth
         return {
-            "kp": wc * m.L_sigma, "ki": wc * (m.R_s + m.R_R),
+            "kp": wc * m.L_sigma,
+            "ki": wc * (m.R_s + m.R_R),
             "t_aw": 1.0 / wc if self.current_t_aw is None else self.current_t_aw,
-            "speed_kp": self.speed_kp, "speed_ki": self.speed_ki, "speed_t_aw": self.speed_t_aw,
-            "torque_max": self.torque_max, "current_max": m.current_max,
-            "R_R": m.R_R, "L_M": m.L_M, "L_sigma": m.L_sigma, "pole_pairs": m.pole_pairs,
-            "psi_rated": m.psi_R_rated, "t_mag": self.t_mag, "w_fw": self.w_fw, "psi_min": self.psi_min,
+            "speed_kp": self.speed_kp,
+            "speed_ki": self.speed_ki,
+            "speed_t_aw": self.speed_t_aw,
+            "torque_max": self.torque_max,
+            "current_max": m.current_max,
+            "R_R": m.R_R,
+            "L_M": m.L_M,
+            "L_sigma": m.L_sigma,
+            "pole_pairs": m.pole_pairs,
+            "psi_rated": m.psi_R_rated,
+            "t_mag": self.t_mag,
+            "w_fw": self.w_fw,
+            "psi_min": self.psi_min,
         }
 
     def check(self):
@@ -132,8 +142,11 @@ class InductionFocDesign:
             A = np.array([[phi, gam, 0.0], [-g["kp"], 0.0, 1.0], [-g["ki"] * Ts, 0.0, 1.0]])
             rho = float(np.max(np.abs(np.linalg.eigvals(A))))
             if rho >= 1.0:
-                raise InputError("kp", f"current gain {g['kp']:.4g} V/A (bandwidth {self.current_bandwidth:.4g} rad/s) "
-                                       f"is unstable sampled at {Ts:.4g} s with one sample delay (spectral radius {rho:.4f})")
+                raise InputError(
+                    "kp",
+                    f"current gain {g['kp']:.4g} V/A (bandwidth {self.current_bandwidth:.4g} rad/s) "
+                    f"is unstable sampled at {Ts:.4g} s with one sample delay (spectral radius {rho:.4f})",
+                )
 
 
 def im_flux_reference(g: Mapping, t, speed):
@@ -184,10 +197,20 @@ def im_foc_law(g: Mapping, t, speed_ref, speed, i_d, i_q, u_dc, states: Mapping,
     k = ca.fmin(1.0, u_max / mag)
     u_d, u_q = k * v_d, k * v_q
     return {
-        "u_d": u_d, "u_q": u_q, "torque_ref": T_ref, "flux_ref": psi_ref, "i_d_ref": i_d_ref, "i_q_ref": i_q_ref,
-        "w_psi": w_psi, "w_slip": w_slip, "modulation": mag / u_max, "speed_error": sp["error"],
-        "dx_w": sp["dx_w"], "dpsi_hat": RR * i_d - (RR / LM) * psi,
-        "dx_d": g["ki"] * e_d + (u_d - v_d) / g["t_aw"], "dx_q": g["ki"] * e_q + (u_q - v_q) / g["t_aw"],
+        "u_d": u_d,
+        "u_q": u_q,
+        "torque_ref": T_ref,
+        "flux_ref": psi_ref,
+        "i_d_ref": i_d_ref,
+        "i_q_ref": i_q_ref,
+        "w_psi": w_psi,
+        "w_slip": w_slip,
+        "modulation": mag / u_max,
+        "speed_error": sp["error"],
+        "dx_w": sp["dx_w"],
+        "dpsi_hat": RR * i_d - (RR / LM) * psi,
+        "dx_d": g["ki"] * e_d + (u_d - v_d) / g["t_aw"],
+        "dx_q": g["ki"] * e_q + (u_q - v_q) / g["t_aw"],
     }
 
 
@@ -220,16 +243,24 @@ class InductionFoc(Block):
         sample-and-holds on its commands).
     """
 
-    def __init__(self, name: str, design: InductionFocDesign, *, frame: str = "flux",
-                 speed_control: bool = True, digital: bool = False):
+    def __init__(
+        self,
+        name: str,
+        design: InductionFocDesign,
+        *,
+        frame: str = "flux",
+        speed_control: bool = True,
+        digital: bool = False,
+    ):
         if not isinstance(design, InductionFocDesign):
             raise InputError(f"{name}.design", f"expected an InductionFocDesign, got {type(design).__name__}")
         if frame not in FRAMES:
             raise InputError(f"{name}.frame", f"must be one of {FRAMES}, got {frame!r}")
         self.design, self.frame, self.speed_control, self.digital = design, frame, bool(speed_control), bool(digital)
         g = design.gains()
-        super().__init__(name, speed_kp=g["speed_kp"], speed_ki=g["speed_ki"], torque_max=g["torque_max"],
-                         kp=g["kp"], ki=g["ki"])
+        super().__init__(
+            name, speed_kp=g["speed_kp"], speed_ki=g["speed_ki"], torque_max=g["torque_max"], kp=g["kp"], ki=g["ki"]
+        )
 
     def states(self):
         return [
@@ -284,8 +315,17 @@ class InductionFoc(Block):
             i_d = c * s.u["i_d"] + sn * s.u["i_q"]
             i_q = -sn * s.u["i_d"] + c * s.u["i_q"]
         st = {k: s.x[k] for k in ("x_w", "psi_hat", "x_d", "x_q")}
-        r = im_foc_law(g, s.t, s.u["speed_ref"], s.u["speed"], i_d, i_q, s.u["u_dc"], st,
-                       None if self.speed_control else s.u["torque_ref"])
+        r = im_foc_law(
+            g,
+            s.t,
+            s.u["speed_ref"],
+            s.u["speed"],
+            i_d,
+            i_q,
+            s.u["u_dc"],
+            st,
+            None if self.speed_control else s.u["torque_ref"],
+        )
         if self.frame == "flux":
             u_d, u_q, w_k = r["u_d"], r["u_q"], r["w_psi"]
         else:
@@ -293,6 +333,15 @@ class InductionFoc(Block):
             u_d, u_q, w_k = c * r["u_d"] - sn * r["u_q"], sn * r["u_d"] + c * r["u_q"], 0.0 * th
         return Equations(
             ode={"x_w": r["dx_w"], "psi_hat": r["dpsi_hat"], "angle": r["w_psi"], "x_d": r["dx_d"], "x_q": r["dx_q"]},
-            out={"u_d": u_d, "u_q": u_q, "frame_speed": w_k, "torque_ref": r["torque_ref"], "flux_ref": r["flux_ref"],
-                 "i_d_ref": r["i_d_ref"], "i_q_ref": r["i_q_ref"], "slip_speed": r["w_slip"], "modulation": r["modulation"]},
+            out={
+                "u_d": u_d,
+                "u_q": u_q,
+                "frame_speed": w_k,
+                "torque_ref": r["torque_ref"],
+                "flux_ref": r["flux_ref"],
+                "i_d_ref": r["i_d_ref"],
+                "i_q_ref": r["i_q_ref"],
+                "slip_speed": r["w_slip"],
+                "modulation": r["modulation"],
+            },
         )

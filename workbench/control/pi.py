@@ -41,8 +41,15 @@ class SpeedPI(Block):
         Runs sampled (with the sampled-data backend and a hold on its torque).
     """
 
-    def __init__(self, name: str, kp: float, ki: float, torque_max: float, t_aw: float = 0.01, *, digital: bool = False):
-        for field, v, ok in (("kp", kp, kp >= 0), ("ki", ki, ki >= 0), ("torque_max", torque_max, torque_max > 0), ("t_aw", t_aw, t_aw > 0)):
+    def __init__(
+        self, name: str, kp: float, ki: float, torque_max: float, t_aw: float = 0.01, *, digital: bool = False
+    ):
+        for field, v, ok in (
+            ("kp", kp, kp >= 0),
+            ("ki", ki, ki >= 0),
+            ("torque_max", torque_max, torque_max > 0),
+            ("t_aw", t_aw, t_aw > 0),
+        ):
             if not ok:
                 raise InputError(f"{name}.{field}", f"must be {'>= 0' if field in ('kp', 'ki') else '> 0'}, got {v!r}")
         self.digital = bool(digital)

@@ -40,13 +40,14 @@ the same discretisation the stability check assumes).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
-from typing import Mapping
 
 import casadi as ca
 import numpy as np
 
 from workbench.block import Block, Equations, Parameter, Port, Symbols, Variable
+from workbench.checks import is_real
 from workbench.errors import InputError
 
 REFERENCES = ("id0", "mtpa")
@@ -85,14 +86,17 @@ def pmsm_current_control_law(g: Mapping, i_d_ref, i_q_ref, i_d, i_q, speed, u_dc
     k = ca.fmin(1.0, u_max / mag)
     u_d, u_q = k * v_d, k * v_q
     return {
-        "u_d": u_d, "u_q": u_q, "v_d": v_d, "v_q": v_q,
+        "u_d": u_d,
+        "u_q": u_q,
+        "v_d": v_d,
+        "v_q": v_q,
         "dx_d": g["ki_d"] * e_d + (u_d - v_d) / g["t_aw"],
         "dx_q": g["ki_q"] * e_q + (u_q - v_q) / g["t_aw"],
         "modulation": mag / u_max,
     }
 
 
-def pmsm_current_reference(design: "PmsmCurrentControlDesign", torque_ref):
+def pmsm_current_reference(design: PmsmCurrentControlDesign, torque_ref):
     """Current references (i_d_ref, i_q_ref) in A for a torque reference in N m (pure).
 
     Without a table (``design.torque_table is None``): ``i_d = 0``,
@@ -132,7 +136,11 @@ def torque_current_table(maps, reference: str = "mtpa", i_max: float | None = No
     """
     if reference not in REFERENCES:
         raise InputError("reference", f"must be one of {REFERENCES}, got {reference!r}")
-    lim = min(-maps.i_d[0], maps.i_d[-1], -maps.i_q[0], maps.i_q[-1]) if reference == "mtpa" else min(-maps.i_q[0], maps.i_q[-1])
+    lim = (
+        min(-maps.i_d[0], maps.i_d[-1], -maps.i_q[0], maps.i_q[-1])
+        if reference == "mtpa"
+        else min(-maps.i_q[0], maps.i_q[-1])
+    )
     i_max = float(lim if i_max is None else min(i_max, lim))
     if not i_max > 0:
         raise InputError("i_max", f"must be > 0 A and inside the map grid, got {i_max!r}")
@@ -165,8 +173,11 @@ def torque_current_table(maps, reference: str = "mtpa", i_max: float | None = No
 def maps_linear_parameters(maps) -> dict:
     """``psi_f`` (Wb), ``L_d``, ``L_q`` (H) of the maps at zero current (angle means)."""
     ev = maps.evaluate(0.0, 0.0, maps.theta, method="linear")
-    return {"psi_f": float(np.mean(ev["psi_d"])), "L_d": float(np.mean(ev["dpsid_did"])),
-            "L_q": float(np.mean(ev["dpsiq_diq"]))}
+    return {
+        "psi_f": float(np.mean(ev["psi_d"])),
+        "L_d": float(np.mean(ev["dpsid_did"])),
+        "L_q": float(np.mean(ev["dpsiq_diq"])),
+    }
 
 
 # --------------------------------------------------------------------------- design
@@ -224,7 +235,7 @@ class PmsmCurrentControlDesign:
                 raise InputError(f, f"must be >= 0, got {v!r}")
         for f in ("L_d", "L_q", "psi_f", "bandwidth"):
             v = getattr(self, f)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            if not (is_real(v) and math.isfinite(v) and v > 0):
                 raise InputError(f, f"must be a finite number > 0, got {v!r}")
         if self.sample_time is not None and not self.sample_time > 0:
             raise InputError("sample_time", f"must be > 0 s or None, got {self.sample_time!r}")
@@ -234,13 +245,30 @@ class PmsmCurrentControlDesign:
 
     # -- construction ------------------------------------------------------
     @classmethod
-    def from_maps(cls, maps, R_s: float, bandwidth: float, reference: str = "id0", i_max: float | None = None,
-                  n_table: int = 201, **kw) -> "PmsmCurrentControlDesign":
+    def from_maps(
+        cls,
+        maps,
+        R_s: float,
+        bandwidth: float,
+        reference: str = "id0",
+        i_max: float | None = None,
+        n_table: int = 201,
+        **kw,
+    ) -> PmsmCurrentControlDesign:
         """Design from maps: model L_d, L_q, psi_f at zero current; reference table from the maps."""
         lp = maps_linear_parameters(maps)
         table = torque_current_table(maps, reference, i_max, n_table)
-        return cls(maps.pole_pairs, R_s, lp["L_d"], lp["L_q"], lp["psi_f"], bandwidth, torque_table=table,
-                   i_max=math.hypot(table[1][-1], table[2][-1]) if i_max is None else i_max, **kw)
+        return cls(
+            maps.pole_pairs,
+            R_s,
+            lp["L_d"],
+            lp["L_q"],
+            lp["psi_f"],
+            bandwidth,
+            torque_table=table,
+            i_max=math.hypot(table[1][-1], table[2][-1]) if i_max is None else i_max,
+            **kw,
+        )
 
     # -- gains -------------------------------------------------------------
     def gains(self) -> dict:
@@ -288,7 +316,7 @@ class PmsmCurrentControlDesign:
         for ax in ("d", "q"):
             kp, ki = g[f"kp_{ax}"], g[f"ki_{ax}"]
             for nm, v in ((f"kp_{ax}", kp), (f"ki_{ax}", ki)):
-                if not (isinstance(v, (int, float)) and math.isfinite(v)):
+                if not (is_real(v) and math.isfinite(v)):
                     raise InputError(nm, f"gain must be a finite number, got {v!r}")
             if ki < 0:
                 raise InputError(f"ki_{ax}", f"integral gain {ki!r} V/(A s) < 0 makes the {ax} current loop unstable")
@@ -304,7 +332,7 @@ class PmsmCurrentControlDesign:
                         f"delay (spectral radius {rho:.4f} >= 1); lower the bandwidth (omega_c Ts < ~1)",
                     )
 
-    def with_bandwidth(self, bandwidth: float) -> "PmsmCurrentControlDesign":
+    def with_bandwidth(self, bandwidth: float) -> PmsmCurrentControlDesign:
         return replace(self, bandwidth=bandwidth)
 
 
@@ -343,8 +371,10 @@ class PmsmTorqueControl(Block):
         super().__init__(name, **{k: g[k] for k in (*GAIN_NAMES, "t_aw")})
 
     def states(self):
-        return [Variable("x_d", "V", 0.0, 10.0, "d-axis PI integrator", kind="control"),
-                Variable("x_q", "V", 0.0, 10.0, "q-axis PI integrator", kind="control")]
+        return [
+            Variable("x_d", "V", 0.0, 10.0, "d-axis PI integrator", kind="control"),
+            Variable("x_q", "V", 0.0, 10.0, "q-axis PI integrator", kind="control"),
+        ]
 
     def parameters(self):
         return [
@@ -376,12 +406,24 @@ class PmsmTorqueControl(Block):
 
     def equations(self, s: Symbols) -> Equations:
         d = self.design
-        g = {k: s.p[k] for k in (*GAIN_NAMES, "t_aw")} | {"psi_f": d.psi_f, "L_d": d.L_d, "L_q": d.L_q, "pole_pairs": d.pole_pairs}
+        g = {k: s.p[k] for k in (*GAIN_NAMES, "t_aw")} | {
+            "psi_f": d.psi_f,
+            "L_d": d.L_d,
+            "L_q": d.L_q,
+            "pole_pairs": d.pole_pairs,
+        }
         i_d_ref, i_q_ref = pmsm_current_reference(d, s.u["torque_ref"])
-        r = pmsm_current_control_law(g, i_d_ref, i_q_ref, s.u["i_d"], s.u["i_q"], s.u["speed"], s.u["u_dc"],
-                                     s.x["x_d"], s.x["x_q"])
+        r = pmsm_current_control_law(
+            g, i_d_ref, i_q_ref, s.u["i_d"], s.u["i_q"], s.u["speed"], s.u["u_dc"], s.x["x_d"], s.x["x_q"]
+        )
         return Equations(
             ode={"x_d": r["dx_d"], "x_q": r["dx_q"]},
-            out={"u_d": r["u_d"], "u_q": r["u_q"], "i_d_ref": i_d_ref, "i_q_ref": i_q_ref,
-                 "modulation": r["modulation"], "voltage_limited": ca.if_else(r["modulation"] > 1.0, 1.0, 0.0)},
+            out={
+                "u_d": r["u_d"],
+                "u_q": r["u_q"],
+                "i_d_ref": i_d_ref,
+                "i_q_ref": i_q_ref,
+                "modulation": r["modulation"],
+                "voltage_limited": ca.if_else(r["modulation"] > 1.0, 1.0, 0.0),
+            },
         )

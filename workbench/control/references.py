@@ -52,7 +52,7 @@ class SpeedRamp(Block):
 class TorqueReference(Block):
     """Torque reference that ramps linearly from 0 to ``torque`` in ``rise_time``, then holds (a signal)::
 
-        T_ref(t) = torque · min(t / rise_time, 1)        (N m)
+    T_ref(t) = torque · min(t / rise_time, 1)        (N m)
     """
 
     def __init__(self, name: str, torque: float, rise_time: float):

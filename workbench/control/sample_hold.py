@@ -30,12 +30,16 @@ class SampleHold(Block):
         super().__init__(name)
 
     def inputs(self):
-        return [Port("command", self._unit, doc="command computed by the digital controller"),
-                Port("held", self._unit, doc="held value (driven by the sampled backend)", external=True)]
+        return [
+            Port("command", self._unit, doc="command computed by the digital controller"),
+            Port("held", self._unit, doc="held value (driven by the sampled backend)", external=True),
+        ]
 
     def outputs(self):
-        return [Port("value", self._unit, doc="held command applied to the plant"),
-                Port("sampled", self._unit, doc="the controller's command now (before the hold)")]
+        return [
+            Port("value", self._unit, doc="held command applied to the plant"),
+            Port("sampled", self._unit, doc="the controller's command now (before the hold)"),
+        ]
 
     def equations(self, s: Symbols) -> Equations:
         return Equations(out={"value": s.u["held"] + 0 * s.t, "sampled": s.u["command"] + 0 * s.t})

@@ -47,17 +47,14 @@ def check_axis(name: str, values, *, min_points: int = 2, period: float | None =
         k = int(np.argmax(steps <= 0.0))
         raise InputError(
             name,
-            f"axis must be strictly increasing; value {a[k + 1]!r} at index {k + 1} "
-            f"follows {a[k]!r}",
+            f"axis must be strictly increasing; value {a[k + 1]!r} at index {k + 1} follows {a[k]!r}",
         )
     if period is not None:
         if period <= 0:
             raise InputError(name, f"period must be > 0, got {period!r}")
         span = a[-1] - a[0]
         if span > period * (1.0 + 1e-9):
-            raise InputError(
-                name, f"periodic axis spans {span!r}, more than one period {period!r}"
-            )
+            raise InputError(name, f"periodic axis spans {span!r}, more than one period {period!r}")
     return a
 
 

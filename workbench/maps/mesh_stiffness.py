@@ -28,11 +28,12 @@ from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
+from workbench.checks import is_real
 from workbench.components.gear_geometry import GearPair
 from workbench.errors import InputError
 from workbench.maps.axes import check_axis, check_values, lookup_modes
@@ -49,15 +50,15 @@ MESH_PERIOD = 2.0 * math.pi
 
 # ISO 6336-1:2019, Table 8 (2006: Table 9): coefficients C1..C9 of q' [mm µm/N].
 ISO_Q_COEFFICIENTS = (
-    0.04723,   # C1
-    0.15551,   # C2 / z_n1
-    0.25791,   # C3 / z_n2
+    0.04723,  # C1
+    0.15551,  # C2 / z_n1
+    0.25791,  # C3 / z_n2
     -0.00635,  # C4 x1
     -0.11654,  # C5 x1 / z_n1
     -0.00193,  # C6 x2
     -0.24188,  # C7 x2 / z_n2
-    0.00529,   # C8 x1^2
-    0.00182,   # C9 x2^2
+    0.00529,  # C8 x1^2
+    0.00182,  # C9 x2^2
 )
 
 MESH_STIFFNESS_CORRECTION = 0.8
@@ -94,8 +95,9 @@ def minimum_flexibility(z_n1: float, z_n2: float, x1: float, x2: float) -> float
     """
     c1, c2, c3, c4, c5, c6, c7, c8, c9 = ISO_Q_COEFFICIENTS
     inv_zn2 = 0.0 if math.isinf(z_n2) else 1.0 / z_n2
-    return (c1 + c2 / z_n1 + c3 * inv_zn2 + c4 * x1 + c5 * x1 / z_n1
-            + c6 * x2 + c7 * x2 * inv_zn2 + c8 * x1**2 + c9 * x2**2)
+    return (
+        c1 + c2 / z_n1 + c3 * inv_zn2 + c4 * x1 + c5 * x1 / z_n1 + c6 * x2 + c7 * x2 * inv_zn2 + c8 * x1**2 + c9 * x2**2
+    )
 
 
 def theoretical_single_stiffness(pair: GearPair) -> float:
@@ -164,7 +166,7 @@ def low_load_factor(line_load: float, floor: float = 1.0e3, exponent=ISO_LOAD_EX
     """
     if floor <= 0.0:
         raise InputError("line_load_floor", f"must be > 0 N/m, got {floor!r}")
-    if isinstance(exponent, (int, float)) and not 0.0 <= exponent < 1.0:
+    if is_real(exponent) and not 0.0 <= exponent < 1.0:
         raise InputError("load_exponent", f"expected a number in [0, 1) (ISO: 0.25), got {exponent!r}")
     w = max(float(line_load), floor)
     if w >= REFERENCE_LINE_LOAD:
@@ -172,8 +174,14 @@ def low_load_factor(line_load: float, floor: float = 1.0e3, exponent=ISO_LOAD_EX
     return (w / REFERENCE_LINE_LOAD) ** exponent
 
 
-def single_stiffness(pair: GearPair, *, C_M: float = MESH_STIFFNESS_CORRECTION, C_R: float = 1.0,
-                     C_B: float | None = None, dedendum: float = 1.25) -> float:
+def single_stiffness(
+    pair: GearPair,
+    *,
+    C_M: float = MESH_STIFFNESS_CORRECTION,
+    C_R: float = 1.0,
+    C_B: float | None = None,
+    dedendum: float = 1.25,
+) -> float:
     """Single stiffness ``c' = c'_th C_M C_R C_B cos(beta)`` [N/m²] (full load, >= 100 N/mm).
 
     ISO 6336-1:2019 method B. ``C_M = 0.8`` (correction factor), ``C_R = 1``
@@ -224,8 +232,15 @@ def normal_load(tangential, pair: GearPair):
 # --------------------------------------------------------------------------
 # Shape over one mesh period
 # --------------------------------------------------------------------------
-def contact_line_length(phi, eps_alpha: float, eps_beta: float, b: float = 1.0, beta_b: float = 0.0,
-                        tooth_profile: Callable | None = None, n_face: int = 400):
+def contact_line_length(
+    phi,
+    eps_alpha: float,
+    eps_beta: float,
+    b: float = 1.0,
+    beta_b: float = 0.0,
+    tooth_profile: Callable | None = None,
+    n_face: int = 400,
+):
     """Total length of the contact lines of a helical pair over the mesh phase [m].
 
     In the plane of action (coordinates: ``u`` along the path of contact in
@@ -385,8 +400,12 @@ class MeshStiffnessTable:
         k = np.clip(np.searchsorted(self.load, f, side="right") - 1, 0, self.load.size - 2)
         ta = (phi_w - ang[i]) / (ang[i + 1] - ang[i])
         tl = (f - self.load[k]) / (self.load[k + 1] - self.load[k])
-        return ((1 - ta) * (1 - tl) * val[i, k] + ta * (1 - tl) * val[i + 1, k]
-                + (1 - ta) * tl * val[i, k + 1] + ta * tl * val[i + 1, k + 1])
+        return (
+            (1 - ta) * (1 - tl) * val[i, k]
+            + ta * (1 - tl) * val[i + 1, k]
+            + (1 - ta) * tl * val[i, k + 1]
+            + ta * tl * val[i + 1, k + 1]
+        )
 
     def mean_stiffness(self, load):
         """Mesh-period average of the stiffness at ``load`` [N] (load clamped) [N/m].
@@ -406,7 +425,10 @@ class MeshStiffnessTable:
 
             ang, val = self._closed()
             self._interpolant = ca.interpolant(
-                "mesh_stiffness", "linear", [ang.tolist(), self.load.tolist()], val.ravel(order="F").tolist(),
+                "mesh_stiffness",
+                "linear",
+                [ang.tolist(), self.load.tolist()],
+                val.ravel(order="F").tolist(),
                 {"lookup_mode": lookup_modes(ang, self.load)},
             )
         return self._interpolant
@@ -445,8 +467,13 @@ class MeshStiffnessTable:
             import casadi as ca
 
             ang, val = self._closed()
-            self._columns = ca.interpolant("mesh_stiffness_rows", "linear", [ang.tolist()], val.ravel(order="C").tolist(),
-                                           {"lookup_mode": lookup_modes(ang)})
+            self._columns = ca.interpolant(
+                "mesh_stiffness_rows",
+                "linear",
+                [ang.tolist()],
+                val.ravel(order="C").tolist(),
+                {"lookup_mode": lookup_modes(ang)},
+            )
         return self._columns
 
     def check_own_load_keying(self) -> None:
@@ -493,7 +520,6 @@ class MeshStiffnessTable:
         The clamp is how far F lies outside the load axis (the stiffness is
         then the one at the nearest end of the axis).
         """
-        import casadi as ca
 
         return self.casadi_own_load_secant(phi, compression)[::2]
 
@@ -530,8 +556,59 @@ class MeshStiffnessTable:
         clamp = fmax(F[0] - force, 0.0) * (d > 0) + fmax(force - F[-1], 0.0)
         return force, clamp
 
+    def own_load_energy(self, phi, compression):
+        """Elastic energy ``V = ∫₀^δ F(φ, s) ds`` (J) of the own-load spring (numpy reference of
+        :meth:`casadi_own_load_energy`); ``compression`` δ in m (>= 0)."""
+        phi_w, d = np.broadcast_arrays(self.wrap(phi), np.asarray(compression, dtype=float))
+        ang, val = self._closed()
+        rows = np.stack([np.interp(phi_w, ang, val[:, i]) for i in range(self.load.size)], axis=-1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return self._own_load_energy(rows, d, np)
+
+    def casadi_own_load_energy(self, phi, compression):
+        """CasADi form of :meth:`own_load_energy`: exact for the bilinear table (closed form per load segment)."""
+        import casadi as ca
+
+        p = self.period
+        rows = self._column_interpolant()(ca.fmod(ca.fmod(phi, p) + p, p))
+        return self._own_load_energy([rows[i] for i in range(self.load.size)], compression, ca)
+
+    def _own_load_energy(self, rows, d, lib):
+        """``∫₀^d F ds`` piecewise: F = c_0 s below the axis, ``a s / (1 − b s)`` on load segment i
+        (``a = c_i − b F_i``, b its slope dc/dF), ``c_last s`` beyond the axis (clamped)."""
+        F = self.load
+        n = F.size
+        c = [rows[..., i] for i in range(n)] if lib is np else rows
+        where = np.where if lib is np else (lambda m, a, b: lib.if_else(m, a, b))
+        fmin = np.minimum if lib is np else lib.fmin
+        fmax = np.maximum if lib is np else lib.fmax
+        log1p = np.log1p if lib is np else lib.log1p
+        defl = [F[i] / c[i] for i in range(n)]
+
+        def linear(c_, lo, hi):  # ∫ c s ds
+            return 0.5 * c_ * (hi**2 - lo**2)
+
+        def rational(a, b, lo, hi):  # ∫ a s / (1 − b s) ds = (a / b²) (−b s − ln(1 − b s)); series for small b s
+            small = lib.fabs(b * hi) < 1e-2 if lib is not np else np.abs(b * hi) < 1e-2
+            b_log = where(small, 1.0, b)
+
+            def exact(s_):
+                return (a / b_log**2) * (-b_log * s_ - log1p(-b_log * s_))
+
+            def series(s_):
+                return a * (s_**2 / 2 + b * s_**3 / 3 + b**2 * s_**4 / 4 + b**3 * s_**5 / 5 + b**4 * s_**6 / 6)
+
+            return where(small, series(hi) - series(lo), exact(hi) - exact(lo))
+
+        V = linear(c[0], 0.0 * d, fmin(d, defl[0]))
+        for i in range(n - 1):
+            b = (c[i + 1] - c[i]) / (F[i + 1] - F[i])
+            lo, hi = fmin(d, defl[i]), fmin(d, defl[i + 1])
+            V = V + rational(c[i] - b * F[i], b, lo, hi)
+        return V + linear(c[n - 1], defl[n - 1], fmax(d, defl[n - 1]))
+
     # ------------------------------------------------------------- variants and I/O
-    def scaled(self, factor: float) -> "MeshStiffnessTable":
+    def scaled(self, factor: float) -> MeshStiffnessTable:
         """A copy with all stiffness values multiplied by ``factor`` (> 0)."""
         f = float(factor)
         if not (math.isfinite(f) and f > 0.0):
@@ -543,7 +620,7 @@ class MeshStiffnessTable:
         np.savez(path, angle=self.angle, load=self.load, values=self.values)
 
     @classmethod
-    def from_npz(cls, path) -> "MeshStiffnessTable":
+    def from_npz(cls, path) -> MeshStiffnessTable:
         """Load a table saved by :meth:`save_npz` (arrays ``angle``, ``load``, ``values``, SI)."""
         with np.load(path) as data:
             missing = [k for k in ("angle", "load", "values") if k not in data]
@@ -552,7 +629,7 @@ class MeshStiffnessTable:
             return cls(data["angle"], data["load"], data["values"])
 
     @classmethod
-    def from_csv(cls, path, angle_unit: str = "rad", load_unit: str = "N") -> "MeshStiffnessTable":
+    def from_csv(cls, path, angle_unit: str = "rad", load_unit: str = "N") -> MeshStiffnessTable:
         """Read a table from a CSV grid.
 
         Layout (comma separated; lines starting with ``#`` are comments):
@@ -600,8 +677,10 @@ class MeshStiffnessTable:
                 w.writerow([repr(float(a))] + [repr(float(x)) for x in row])
 
     def __repr__(self) -> str:
-        return (f"MeshStiffnessTable(n_angle={self.angle.size}, load=[{self.load[0]:.4g}, "
-                f"{self.load[-1]:.4g}] N, stiffness=[{self.values.min():.4g}, {self.values.max():.4g}] N/m)")
+        return (
+            f"MeshStiffnessTable(n_angle={self.angle.size}, load=[{self.load[0]:.4g}, "
+            f"{self.load[-1]:.4g}] N, stiffness=[{self.values.min():.4g}, {self.values.max():.4g}] N/m)"
+        )
 
 
 def _unit_scale(field: str, unit: str, scales: dict) -> float:
@@ -637,11 +716,21 @@ def _sampled_shape(angle: np.ndarray, pair: GearPair, tooth_profile, include_end
     return shape / (np.trapezoid(closed, closed_angle) / MESH_PERIOD)
 
 
-def generate_mesh_stiffness(pair: GearPair, loads_N, n_angle: int = 256, *, application_factor: float = 1.0,
-                            C_M: float = MESH_STIFFNESS_CORRECTION, C_R: float = 1.0, C_B: float | None = None,
-                            dedendum: float = 1.25, tooth_profile: Callable | None = None,
-                            line_load_floor: float = 1.0e3, load_exponent: float = ISO_LOAD_EXPONENT,
-                            include_end_point: bool = True) -> MeshStiffnessTable:
+def generate_mesh_stiffness(
+    pair: GearPair,
+    loads_N,
+    n_angle: int = 256,
+    *,
+    application_factor: float = 1.0,
+    C_M: float = MESH_STIFFNESS_CORRECTION,
+    C_R: float = 1.0,
+    C_B: float | None = None,
+    dedendum: float = 1.25,
+    tooth_profile: Callable | None = None,
+    line_load_floor: float = 1.0e3,
+    load_exponent: float = ISO_LOAD_EXPONENT,
+    include_end_point: bool = True,
+) -> MeshStiffnessTable:
     """Mesh stiffness table over mesh phase and normal load from the gear geometry.
 
     ::

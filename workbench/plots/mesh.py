@@ -30,8 +30,7 @@ def _default_loads(table: MeshStiffnessTable, n: int = 5) -> np.ndarray:
     return table.load[idx]
 
 
-def plot_mesh_stiffness(table: MeshStiffnessTable, ax=None, loads=None, n_points: int = 721,
-                        title: str | None = None):
+def plot_mesh_stiffness(table: MeshStiffnessTable, ax=None, loads=None, n_points: int = 721, title: str | None = None):
     """Stiffness curves over one mesh period for several loads.
 
     Parameters

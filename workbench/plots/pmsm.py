@@ -27,8 +27,16 @@ def _axes(ax):
     return ax.figure, ax
 
 
-def plot_torque_map(maps: PmsmMaps, i_q: float, ax=None, *, normalise: bool = False,
-                    periods: int = 1, cmap: str = "viridis", title: str | None = None):
+def plot_torque_map(
+    maps: PmsmMaps,
+    i_q: float,
+    ax=None,
+    *,
+    normalise: bool = False,
+    periods: int = 1,
+    cmap: str = "viridis",
+    title: str | None = None,
+):
     """|T| over i_d (x) and mechanical rotor angle (y) at a fixed q current.
 
     Parameters
@@ -63,9 +71,18 @@ def plot_torque_map(maps: PmsmMaps, i_q: float, ax=None, *, normalise: bool = Fa
     return fig, ax
 
 
-def plot_torque_orders(maps: PmsmMaps, i_d: float, i_q: float, ax=None, *,
-                       max_order: int | None = None, include_mean: bool = False,
-                       relative: bool = False, log: bool = False, title: str | None = None):
+def plot_torque_orders(
+    maps: PmsmMaps,
+    i_d: float,
+    i_q: float,
+    ax=None,
+    *,
+    max_order: int | None = None,
+    include_mean: bool = False,
+    relative: bool = False,
+    log: bool = False,
+    title: str | None = None,
+):
     """Order spectrum of T over one mechanical revolution at fixed currents.
 
     Bars of single-sided peak amplitudes [N m] (or relative to the mean with
@@ -89,6 +106,7 @@ def plot_torque_orders(maps: PmsmMaps, i_d: float, i_q: float, ax=None, *,
         ax.set_yscale("log")
     ax.set_xlabel("order per mechanical revolution")
     ax.set_ylabel(ylabel)
-    ax.set_title(title if title is not None else
-                 f"PMSM torque orders at i_d = {i_d:g} A, i_q = {i_q:g} A (mean {mean:.4g} N m)")
+    ax.set_title(
+        title if title is not None else f"PMSM torque orders at i_d = {i_d:g} A, i_q = {i_q:g} A (mean {mean:.4g} N m)"
+    )
     return fig, ax

@@ -28,12 +28,27 @@ def _label_line(ax, x, y, text, x_max, y_max, color):
     inside = np.nonzero((y <= y_max) & (x <= x_max) & np.isfinite(y))[0]
     if inside.size:
         i = inside[-1]
-        ax.annotate(text, (x[i], y[i]), xytext=(-3, 3), textcoords="offset points",
-                    color=color, fontsize=8, ha="right", va="bottom")
+        ax.annotate(
+            text,
+            (x[i], y[i]),
+            xytext=(-3, 3),
+            textcoords="offset points",
+            color=color,
+            fontsize=8,
+            ha="right",
+            va="bottom",
+        )
 
 
-def plot_spectrogram(spec: signals.Spectrogram, ax=None, order_lines=None, f_max=None,
-                     title=None, dynamic_range_dB: float = 80.0, cmap: str = "viridis"):
+def plot_spectrogram(
+    spec: signals.Spectrogram,
+    ax=None,
+    order_lines=None,
+    f_max=None,
+    title=None,
+    dynamic_range_dB: float = 80.0,
+    cmap: str = "viridis",
+):
     """Plot a spectrogram in dB: time (s) on x, frequency (Hz) on y.
 
     Parameters
@@ -66,8 +81,16 @@ def plot_spectrogram(spec: signals.Spectrogram, ax=None, order_lines=None, f_max
     fig, ax = _axes(ax)
     db = spec.db()
     v_max = float(np.max(db))
-    mesh = ax.pcolormesh(spec.t_s, spec.f_Hz, db, shading="nearest", cmap=cmap,
-                         vmin=v_max - dynamic_range_dB, vmax=v_max, rasterized=True)
+    mesh = ax.pcolormesh(
+        spec.t_s,
+        spec.f_Hz,
+        db,
+        shading="nearest",
+        cmap=cmap,
+        vmin=v_max - dynamic_range_dB,
+        vmax=v_max,
+        rasterized=True,
+    )
     unit = spec.unit or "unit"
     cbar = fig.colorbar(mesh, ax=ax)
     cbar.set_label(f"{spec.scaling} amplitude, dB re {spec.db_ref:g} {unit}")
@@ -93,8 +116,7 @@ def plot_spectrogram(spec: signals.Spectrogram, ax=None, order_lines=None, f_max
     return fig, ax
 
 
-def plot_campbell(camp: signals.Campbell, ax=None, title=None, f_max=None,
-                  mark_crossings: bool = True):
+def plot_campbell(camp: signals.Campbell, ax=None, title=None, f_max=None, mark_crossings: bool = True):
     """Plot a Campbell diagram: frequency (Hz) over shaft speed (rpm).
 
     Parameters
@@ -120,8 +142,7 @@ def plot_campbell(camp: signals.Campbell, ax=None, title=None, f_max=None,
     n_rpm = rad_s_to_rpm(camp.speeds_rad_s)
     f_top = 1.5 * float(np.max(camp.f0_high_Hz)) if f_max is None else float(f_max)
     if camp.is_band:
-        ax.fill_between(n_rpm, camp.f0_low_Hz, camp.f0_high_Hz, color="tab:red", alpha=0.2,
-                        label="eigenfrequency band")
+        ax.fill_between(n_rpm, camp.f0_low_Hz, camp.f0_high_Hz, color="tab:red", alpha=0.2, label="eigenfrequency band")
     else:
         ax.plot(n_rpm, camp.f0_low_Hz, color="tab:red", lw=1.5, label="eigenfrequency")
     for k, f in zip(camp.orders, camp.f_Hz):
@@ -134,9 +155,16 @@ def plot_campbell(camp: signals.Campbell, ax=None, title=None, f_max=None,
         ys = [c.f_Hz for c in camp.crossings]
         ax.plot(xs, ys, "o", mfc="none", color="k", ms=6, label="crossings")
         for c, x, y in zip(camp.crossings, xs, ys):
-            ax.annotate(f"{c.order:g}: {x:.0f} rpm", (x, y), xytext=(0, 6),
-                        textcoords="offset points", fontsize=7, rotation=90,
-                        ha="center", va="bottom")
+            ax.annotate(
+                f"{c.order:g}: {x:.0f} rpm",
+                (x, y),
+                xytext=(0, 6),
+                textcoords="offset points",
+                fontsize=7,
+                rotation=90,
+                ha="center",
+                va="bottom",
+            )
     ax.set_xlim(min(n_rpm[0], n_rpm[-1]), max(n_rpm[0], n_rpm[-1]))
     ax.set_ylim(0.0, f_top)
     ax.set_xlabel("shaft speed, rpm")

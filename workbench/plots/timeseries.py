@@ -12,8 +12,16 @@ from workbench.results import Results  # noqa: E402
 from workbench.units import rad_s_to_rpm  # noqa: E402
 
 
-def plot_channels(results: Results, channels: dict[str, str], *, ax=None, ylabel: str, title: str,
-                  to_rpm: bool = False, max_points: int = 20000):
+def plot_channels(
+    results: Results,
+    channels: dict[str, str],
+    *,
+    ax=None,
+    ylabel: str,
+    title: str,
+    to_rpm: bool = False,
+    max_points: int = 20000,
+):
     """Plot channels over time.
 
     Parameters

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from typing import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 
 from workbench.errors import InputError, SolverError
 from workbench.results import Results
@@ -64,7 +64,9 @@ def solver_options(solver: str = "idas", **settings) -> BackendOptions:
     fields = [f.name for f in dataclasses.fields(cls)]
     for key in settings:
         if key not in fields:
-            raise InputError(key, f"option '{key}' does not apply to solver '{solver}'; its options are: {', '.join(fields)}")
+            raise InputError(
+                key, f"option '{key}' does not apply to solver '{solver}'; its options are: {', '.join(fields)}"
+            )
     return cls(**settings)
 
 
@@ -129,8 +131,11 @@ def simulate(
     """
     if isinstance(solver, BackendOptions):
         if settings:
-            raise InputError(next(iter(settings)), f"give the settings inside the option set {type(solver).__name__}(...) "
-                                                   "or name the solver as a string, not both")
+            raise InputError(
+                next(iter(settings)),
+                f"give the settings inside the option set {type(solver).__name__}(...) "
+                "or name the solver as a string, not both",
+            )
         opts = solver
     elif isinstance(solver, str):
         opts = solver_options(solver, **settings)
@@ -150,7 +155,26 @@ def simulate(
 
 
 __all__ = [
-    "simulate", "solver_options", "SOLVERS", "BackendOptions", "IDAS", "CVODES", "RK4", "Sampled", "AdaptiveOptions",
-    "RunSetup", "Recorder", "RunFailure", "InputValue", "TableClampWarning", "STATS_KEYS", "assemble_results",
-    "input_matrix", "make_setup", "output_grid", "output_selection", "table_clamping", "integrator",
+    "simulate",
+    "solver_options",
+    "SOLVERS",
+    "BackendOptions",
+    "IDAS",
+    "CVODES",
+    "RK4",
+    "Sampled",
+    "AdaptiveOptions",
+    "RunSetup",
+    "Recorder",
+    "RunFailure",
+    "InputValue",
+    "TableClampWarning",
+    "STATS_KEYS",
+    "assemble_results",
+    "input_matrix",
+    "make_setup",
+    "output_grid",
+    "output_selection",
+    "table_clamping",
+    "integrator",
 ]

@@ -23,11 +23,12 @@ import dataclasses
 import fnmatch
 import math
 import warnings
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import Callable, Iterable, Mapping
 
 import numpy as np
 
+from workbench.checks import is_real
 from workbench.errors import InputError, unknown_name
 from workbench.results import Results, package_versions
 from workbench.system import System
@@ -73,9 +74,12 @@ class BackendOptions:
         """Raise :class:`InputError` if this backend cannot run ``system`` (default: continuous backends)."""
         holds = [n for n, b in system.blocks.items() if getattr(b, "is_sample_hold", False)]
         if holds or system.digital_blocks:
-            raise InputError("solver", f"'{self.name}' integrates a continuous system, but the system has digital "
-                                       f"controllers {system.digital_blocks} and sample-and-holds {holds}; run it with "
-                                       "solver=Sampled(rate=..., inner=...)")
+            raise InputError(
+                "solver",
+                f"'{self.name}' integrates a continuous system, but the system has digital "
+                f"controllers {system.digital_blocks} and sample-and-holds {holds}; run it with "
+                "solver=Sampled(rate=..., inner=...)",
+            )
 
 
 def positive(field_name: str, value, *, allow_inf: bool = False) -> float:
@@ -105,13 +109,15 @@ def output_grid(t_end: float, fs: float) -> np.ndarray:
         ``t_end`` if <= 0 or not finite; ``fs`` if <= 0, or if t_end · fs is
         not (within 1e-9) a whole number >= 1.
     """
-    if not (isinstance(t_end, (int, float)) and math.isfinite(t_end) and t_end > 0):
+    if not (is_real(t_end) and math.isfinite(t_end) and t_end > 0):
         raise InputError("t_end", f"end time must be a finite number > 0 s, got {t_end!r}")
-    if not (isinstance(fs, (int, float)) and math.isfinite(fs) and fs > 0):
+    if not (is_real(fs) and math.isfinite(fs) and fs > 0):
         raise InputError("fs", f"sampling rate must be a finite number > 0 Hz, got {fs!r}")
     n = t_end * fs
     if round(n) < 1 or abs(n - round(n)) > 1e-9 * max(1.0, n):
-        raise InputError("fs", f"t_end · fs = {n!r} must be a whole number of samples >= 1 (t_end = {t_end!r} s, fs = {fs!r} Hz)")
+        raise InputError(
+            "fs", f"t_end · fs = {n!r} must be a whole number of samples >= 1 (t_end = {t_end!r} s, fs = {fs!r} Hz)"
+        )
     return np.arange(round(n) + 1) / fs
 
 
@@ -133,7 +139,9 @@ def input_matrix(system: System, inputs: Mapping[str, InputValue] | None, t_grid
         try:
             v = np.broadcast_to(np.asarray(v, dtype=float), t_grid.shape)
         except (TypeError, ValueError):
-            raise InputError(name, f"expected a number or one value per output sample ({t_grid.size}), got {value!r}") from None
+            raise InputError(
+                name, f"expected a number or one value per output sample ({t_grid.size}), got {value!r}"
+            ) from None
         if not np.all(np.isfinite(v)):
             raise InputError(name, "input holds NaN or infinite values")
         U[index[name]] = v
@@ -215,16 +223,40 @@ class Recorder:
         self.Y = np.empty((setup.n_out, len(setup.y_index)))
         self.Y[0] = setup.first_outputs()
 
-    def results(self, options: dict, stats: dict, wall: float, kept: int | None = None, failed: str | None = None) -> Results:
+    def results(
+        self, options: dict, stats: dict, wall: float, kept: int | None = None, failed: str | None = None
+    ) -> Results:
         """The result of the first ``kept`` samples (all by default)."""
         s = self.setup
         n = s.n_out if kept is None else kept
-        return assemble_results(s.system, s.t_grid[:n], self.Y[:n].T, s.U[:, :n], s.p, options, stats, wall, s.meta,
-                                failed=failed, y_index=s.y_index)
+        return assemble_results(
+            s.system,
+            s.t_grid[:n],
+            self.Y[:n].T,
+            s.U[:, :n],
+            s.p,
+            options,
+            stats,
+            wall,
+            s.meta,
+            failed=failed,
+            y_index=s.y_index,
+        )
 
 
-def assemble_results(system: System, t, Y, U, p, solver: dict, stats: dict, wall: float, meta: Mapping | None,
-                     failed: str | None = None, y_index=None) -> Results:
+def assemble_results(
+    system: System,
+    t,
+    Y,
+    U,
+    p,
+    solver: dict,
+    stats: dict,
+    wall: float,
+    meta: Mapping | None,
+    failed: str | None = None,
+    y_index=None,
+) -> Results:
     """The one :class:`Results` layout: outputs ``y_index`` (rows of Y), all inputs, metadata and stats."""
     y_index = range(len(system.y_names)) if y_index is None else y_index
     data = {system.y_names[j]: Y[i] for i, j in enumerate(y_index)}
@@ -235,7 +267,10 @@ def assemble_results(system: System, t, Y, U, p, solver: dict, stats: dict, wall
     full = {k: None for k in STATS_KEYS} | dict(stats) | {"wall_time_s": wall, "output_samples": len(t)}
     m = {
         "system": system.name,
-        "parameters": {name: {"value": float(p[i]), "unit": s.unit} for i, (name, s) in enumerate(zip(system.p_names, system.p_signals))},
+        "parameters": {
+            name: {"value": float(p[i]), "unit": s.unit}
+            for i, (name, s) in enumerate(zip(system.p_names, system.p_signals))
+        },
         "solver": solver,
         "stats": full,
         "versions": package_versions(),
@@ -252,7 +287,8 @@ def assemble_results(system: System, t, Y, U, p, solver: dict, stats: dict, wall
             f"table inputs outside their grid were clamped in {len(clamping)} channel(s); worst {worst}: "
             f"{100 * clamping[worst]['fraction']:.3g} % of the samples ({clamping[worst]['duration_s']:.4g} s), "
             f"by up to {clamping[worst]['max']:.4g} {units.get(worst, '')} (see Results.meta['table_clamping'])",
-            TableClampWarning, stacklevel=4,
+            TableClampWarning,
+            stacklevel=4,
         )
     m.update(meta or {})
     return Results(t, data, units, m)

@@ -28,7 +28,15 @@ import casadi as ca
 import numpy as np
 
 from workbench.codegen import CompiledFunction
-from workbench.solvers.base import BackendOptions, Recorder, RunFailure, RunSetup, evaluate_without_states, positive, whole
+from workbench.solvers.base import (
+    BackendOptions,
+    Recorder,
+    RunFailure,
+    RunSetup,
+    evaluate_without_states,
+    positive,
+    whole,
+)
 from workbench.system import System
 
 
@@ -84,6 +92,7 @@ def rk4_steps(f: ca.Function, t0, x, p, u, h: float, n: int, mask=None):
     ``mask`` (0/1 per state, optional) freezes states, e.g. a digital
     controller's between its samples.
     """
+
     def g(t, xx):
         return f(t, xx, p, u) if mask is None else mask * f(t, xx, p, u)
 
@@ -114,7 +123,11 @@ def ode_functions(system: System, *y_indices) -> list[ca.Function]:
     """
     dae = system.ode_dae
     t, x, p, u = system.t, system.x, system.p, system.u
-    z = ca.Function("z_of_x", [t, x, p, u], [dae["z_of_x"]])(t, x, p, u) if "z_of_x" in dae else ca.DM.zeros(system.z.shape)
+    z = (
+        ca.Function("z_of_x", [t, x, p, u], [dae["z_of_x"]])(t, x, p, u)
+        if "z_of_x" in dae
+        else ca.DM.zeros(system.z.shape)
+    )
     y_all = system.output_function(t, x, z, p, u)
     out = [expanded(ca.Function("rhs", [t, x, p, u], [dae["ode"]]))]
     for k, idx in enumerate(y_indices):
@@ -153,8 +166,10 @@ def _run(opts: RK4, setup: RunSetup, rec: Recorder, progress) -> dict:
     sub = opts.steps_per_sample(fs)
     y_index = tuple(setup.y_index)
     key = ("rk4", setup.dt, sub, opts.chunk, opts.compile, y_index)
-    runner = system.cached(key, lambda: CompiledFunction(rk4_chunk_function(system, setup.dt, sub, opts.chunk, y_index),
-                                                         compile=opts.compile))
+    runner = system.cached(
+        key,
+        lambda: CompiledFunction(rk4_chunk_function(system, setup.dt, sub, opts.chunk, y_index), compile=opts.compile),
+    )
     n_out, n = setup.n_out, opts.chunk
     nx, ny = len(system.x_names), len(y_index)
     Xbuf, Ybuf = np.empty(nx * n), np.empty((n, ny))
@@ -164,21 +179,28 @@ def _run(opts: RK4, setup: RunSetup, rec: Recorder, progress) -> dict:
     while k < n_out:
         m = min(n, n_out - k)
         if U.shape[0]:
-            Uchunk[:, :m] = U[:, k:k + m]
+            Uchunk[:, :m] = U[:, k : k + m]
             Uchunk[:, m:] = U[:, [k + m - 1]]
-        target = rec.Y[k:k + m] if m == n else Ybuf  # a block of rows is one chunk's (ny × n) column-major
+        target = rec.Y[k : k + m] if m == n else Ybuf  # a block of rows is one chunk's (ny × n) column-major
         runner(x, t_grid[k - 1], p, Uchunk, out=[Xbuf, target])
         if m < n:
-            rec.Y[k:k + m] = Ybuf[:m]
+            rec.Y[k : k + m] = Ybuf[:m]
         X = Xbuf.reshape((nx, n), order="F")[:, :m]
         bad = ~np.all(np.isfinite(X), axis=0)
         if bad.any():
             kept = k + int(np.argmax(bad))
-            raise RunFailure(f"fixed-step RK4 produced non-finite states at t = {t_grid[kept]:.6g} s "
-                             f"(step h = {1 / (fs * sub):.3g} s too large, or the model diverges)", kept)
+            raise RunFailure(
+                f"fixed-step RK4 produced non-finite states at t = {t_grid[kept]:.6g} s "
+                f"(step h = {1 / (fs * sub):.3g} s too large, or the model diverges)",
+                kept,
+            )
         x = X[:, -1].copy()
         k += m
         if progress is not None:
             progress(float(t_grid[k - 1]), float(t_grid[-1]))
-    return {"integrator_calls": -(-(n_out - 1) // n), "steps": (n_out - 1) * sub,
-            "rhs_evaluations": 4 * (n_out - 1) * sub, "compiled": runner.compiled}
+    return {
+        "integrator_calls": -(-(n_out - 1) // n),
+        "steps": (n_out - 1) * sub,
+        "rhs_evaluations": 4 * (n_out - 1) * sub,
+        "compiled": runner.compiled,
+    }

@@ -48,7 +48,11 @@ class Sampled(BackendOptions):
     delay : int
         Computation delay in samples: 1 (default) or 0.
     inner : RK4, CVODES or IDAS
-        How the plant is integrated between samples (module docstring).
+        How the plant is integrated between samples (module docstring). All
+        three integrate the ODE form (algebraic variables eliminated, so they
+        must enter linearly, as rigid-gear constraint forces do); the run goes
+        period by period, so the inner option set's ``chunk`` does not apply
+        and must stay at its default.
     periods_per_call : int
         Control periods per compiled call (``inner=RK4``).
     """
@@ -65,32 +69,88 @@ class Sampled(BackendOptions):
             raise InputError("delay", f"computation delay must be 0 or 1 samples, got {self.delay!r}")
         if not isinstance(self.inner, (RK4, AdaptiveOptions)):
             raise InputError("inner", f"expected RK4(...), CVODES(...) or IDAS(...), got {self.inner!r}")
+        default_chunk = type(self.inner)().chunk
+        if self.inner.chunk != default_chunk:
+            raise InputError(
+                "inner.chunk",
+                f"does not apply inside a sampled run (it goes period by period; periods_per_call sets the "
+                f"compiled batch); leave it at {default_chunk}, got {self.inner.chunk!r}",
+            )
         whole("periods_per_call", self.periods_per_call)
 
     def record_at(self, fs: float) -> dict:
         inner = self.inner.record_at(fs) if isinstance(self.inner, RK4) else self.inner.record()
-        return {"solver": "sampled", "rate_Hz": self.rate, "delay_samples": self.delay, "inner": inner,
-                "periods_per_call": self.periods_per_call}
+        return {
+            "solver": "sampled",
+            "rate_Hz": self.rate,
+            "delay_samples": self.delay,
+            "inner": inner,
+            "periods_per_call": self.periods_per_call,
+        }
 
     def check_system(self, system: System) -> None:
-        if not hold_blocks(system):
-            raise InputError("system", "has no SampleHold block: a sampled run needs the commands to pass through holds")
+        holds = set(hold_blocks(system))
+        if not holds:
+            raise InputError(
+                "system", "has no SampleHold block: a sampled run needs the commands to pass through holds"
+            )
+        check_holds(system, holds)
+        try:
+            _ = system.ode_dae  # builds and checks the ODE form
+        except InputError:
+            raise InputError(
+                "solver",
+                "a sampled run integrates the ODE form (algebraic variables eliminated), but this system's "
+                "algebraic equations are nonlinear in z; no sampled backend can run it",
+            ) from None
 
     def run(self, setup: RunSetup, rec: Recorder, progress) -> dict:
         lay = SampledLayout(setup.system)
         fs = 1.0 / setup.dt
         m = fs / self.rate
         if abs(m - round(m)) > 1e-9 or round(m) < 1:
-            raise InputError("fs", f"output rate {fs!r} Hz must be a whole multiple of the control rate {self.rate!r} Hz "
-                                   f"(ratio {m:g})")
+            raise InputError(
+                "fs",
+                f"output rate {fs!r} Hz must be a whole multiple of the control rate {self.rate!r} Hz (ratio {m:g})",
+            )
         m = int(round(m))
         n_out = setup.n_out - 1
         if n_out % m:
-            raise InputError("t_end", f"must be a whole number of control periods (1/{self.rate:g} s), got "
-                                      f"{setup.t_grid[-1]!r} s")
+            raise InputError(
+                "t_end", f"must be a whole number of control periods (1/{self.rate:g} s), got {setup.t_grid[-1]!r} s"
+            )
         if isinstance(self.inner, RK4):
             return _run_compiled(self, lay, setup, rec, m, progress)
         return _run_reference(self, lay, setup, rec, m, progress)
+
+
+def check_holds(system: System, holds: set[str]) -> None:
+    """Every signal from the digital side (a digital block's output, a hold's ``sampled``) to a continuous block
+    passes through a hold; otherwise the plant would see the controller's algebra change within a period.
+
+    Raises
+    ------
+    InputError
+        Naming the connection that bypasses the holds.
+    """
+    digital = set(system.digital_blocks)
+    external = set(system.u_names)
+    for owner, block in system.blocks.items():
+        if owner in digital or owner in holds:
+            continue
+        for port in block.inputs():
+            sink = f"{owner}.{port.name}"
+            if sink in external:
+                continue
+            for src in system.signal_sources(sink):
+                src_owner, src_port = src.rsplit(".", 1)
+                if src_owner in digital or (src_owner in holds and src_port == "sampled"):
+                    raise InputError(
+                        f"{src} -> {sink}",
+                        f"a digital signal drives the continuous block '{owner}' without a hold; put a "
+                        "SampleHold between them (workbench.control.sample_hold.hold_connections) or mark "
+                        f"'{owner}' digital",
+                    )
 
 
 def hold_blocks(system: System) -> list[str]:
@@ -128,8 +188,9 @@ def sampled_functions(system: System, lay: SampledLayout, y_index=None) -> list[
     return ode_functions(system, y_index, lay.iy_cmd)
 
 
-def period_function(system: System, lay: SampledLayout, Ts: float, m: int, substeps: int, delay: int,
-                    y_index: list[int] | None = None) -> ca.Function:
+def period_function(
+    system: System, lay: SampledLayout, Ts: float, m: int, substeps: int, delay: int, y_index: list[int] | None = None
+) -> ca.Function:
     """One control period: ``(x, pending, t_k, p, U_ext) -> (x_next, pending_next, X, Y)``.
 
     ``U_ext`` holds the external inputs over the period's m output samples
@@ -157,8 +218,13 @@ def period_function(system: System, lay: SampledLayout, Ts: float, m: int, subst
             xk = mask * xk + (1 - mask) * x_step  # the controller's states take their step at the period's end
         xs.append(xk)
         ys.append(y(Tk + (j + 1) * dt, xk, P, uj))
-    return ca.Function("control_period", [X, Pend, Tk, P, Uext], [xk, cmd, ca.horzcat(*xs), ca.horzcat(*ys)],
-                       ["x", "pending", "t_k", "p", "U_ext"], ["x_next", "pending_next", "X", "Y"])
+    return ca.Function(
+        "control_period",
+        [X, Pend, Tk, P, Uext],
+        [xk, cmd, ca.horzcat(*xs), ca.horzcat(*ys)],
+        ["x", "pending", "t_k", "p", "U_ext"],
+        ["x_next", "pending_next", "X", "Y"],
+    )
 
 
 def external_rows(n: int) -> int:
@@ -206,13 +272,13 @@ def _run_compiled(opts: Sampled, lay: SampledLayout, setup: RunSetup, rec: Recor
         n = min(npc, n_periods - k)
         cols = slice(1 + k * m, 1 + (k + n) * m)
         if len(lay.iu_ext):
-            Uc[:, :n * m] = ext[:, cols]
-            Uc[:, n * m:] = ext[:, [cols.stop - 1]]
+            Uc[:, : n * m] = ext[:, cols]
+            Uc[:, n * m :] = ext[:, [cols.stop - 1]]
         tk = t_grid[k * m] + Ts * np.arange(npc)
         xn, pn = np.empty(len(x)), np.empty(len(pending))
         stepper(x, pending, tk, p, Uc, out=[xn, pn, Xbuf, Ybuf])
-        rec.Y[cols] = Ybuf[:n * m]
-        Xc = Xbuf.reshape((len(x), -1), order="F")[:, :n * m]
+        rec.Y[cols] = Ybuf[: n * m]
+        Xc = Xbuf.reshape((len(x), -1), order="F")[:, : n * m]
         bad = ~np.all(np.isfinite(Xc), axis=0)
         if bad.any():
             kept = cols.start + int(np.argmax(bad))
@@ -221,8 +287,13 @@ def _run_compiled(opts: Sampled, lay: SampledLayout, setup: RunSetup, rec: Recor
         k += n
         if progress is not None:
             progress(float(t_grid[k * m]), float(t_grid[-1]))
-    return {"control_periods": n_periods, "steps": (setup.n_out - 1) * sub, "rhs_evaluations": 4 * (setup.n_out - 1) * sub,
-            "integrator_calls": -(-n_periods // npc), "compiled": stepper.compiled}
+    return {
+        "control_periods": n_periods,
+        "steps": (setup.n_out - 1) * sub,
+        "rhs_evaluations": 4 * (setup.n_out - 1) * sub,
+        "integrator_calls": -(-n_periods // npc),
+        "compiled": stepper.compiled,
+    }
 
 
 def _run_reference(opts: Sampled, lay: SampledLayout, setup: RunSetup, rec: Recorder, m: int, progress) -> dict:
@@ -234,8 +305,12 @@ def _run_reference(opts: Sampled, lay: SampledLayout, setup: RunSetup, rec: Reco
     t, xs, ps, us = system.t, system.x, system.p, system.u
     t_off = ca.MX.sym("t_offset")
     ode = ca.DM(lay.mask) * f_ode(t + t_off, xs, ps, us)
-    integ = integrator("period", inner, {"t": t, "x": xs, "p": ca.vertcat(ps, t_off), "u": us, "ode": ode},
-                       (Ts / m) * np.arange(1, m + 1))
+    integ = integrator(
+        "period",
+        inner,
+        {"t": t, "x": xs, "p": ca.vertcat(ps, t_off), "u": us, "ode": ode},
+        (Ts / m) * np.arange(1, m + 1),
+    )
     y_map = y_fun.map(m)
     pending = _initial(setup, lay)
     x = setup.x0
@@ -254,8 +329,11 @@ def _run_reference(opts: Sampled, lay: SampledLayout, setup: RunSetup, rec: Reco
         try:
             X = np.asarray(integ(x0=x, p=np.concatenate([p, [tk]]), u=Uk)["xf"])
         except RuntimeError as e:
-            raise RunFailure(f"reference loop ({inner.name}) failed in the control period starting at t = {tk:.6g} s",
-                             cols.start, str(e)) from e
+            raise RunFailure(
+                f"reference loop ({inner.name}) failed in the control period starting at t = {tk:.6g} s",
+                cols.start,
+                str(e),
+            ) from e
         st = integ.stats()
         steps += st.get("nsteps", 0)
         rhs += st.get("nfevals", 0)

@@ -25,7 +25,16 @@ import casadi as ca
 import numpy as np
 
 from workbench.errors import InputError
-from workbench.solvers.base import BackendOptions, Recorder, RunFailure, RunSetup, evaluate_without_states, first_line, positive, whole
+from workbench.solvers.base import (
+    BackendOptions,
+    Recorder,
+    RunFailure,
+    RunSetup,
+    evaluate_without_states,
+    first_line,
+    positive,
+    whole,
+)
 from workbench.system import System
 
 
@@ -42,9 +51,12 @@ class AdaptiveOptions(BackendOptions):
     max_step : float
         Largest internal step, s (``inf``: no limit).
     chunk : int
-        Output samples per integrator call (progress granularity).
+        Output samples per integrator call (progress granularity). A call
+        that fails is retried in shorter chunks down to one sample, so the
+        result keeps every sample before the failure (``stats["chunk_retries"]``).
     max_num_steps : int
-        Internal steps allowed per integrator call.
+        Internal steps allowed between two output samples (SUNDIALS counts
+        them per output interval).
     """
 
     rtol: float = 1e-6
@@ -93,7 +105,9 @@ class CVODES(AdaptiveOptions):
         return True
 
 
-def integrator(name: str, options: AdaptiveOptions, dae: dict, grid, *, calc_ic: bool | None = None, **extra) -> ca.Function:
+def integrator(
+    name: str, options: AdaptiveOptions, dae: dict, grid, *, calc_ic: bool | None = None, **extra
+) -> ca.Function:
     """A CasADi integrator over the output ``grid`` (s, from 0) with the backend's settings.
 
     ``dae`` is a CasADi DAE dict (with ``z``/``alg`` for IDAS); ``calc_ic``
@@ -119,12 +133,13 @@ class ChunkRunner:
         t_off = ca.MX.sym("t_offset")
         dae = system.ode_dae if opts.ode_form else system.dae
         t = system.t
-        self._dae = {k: (ca.substitute(v, t, t + t_off) if k in ("ode", "alg") else v) for k, v in dae.items() if k != "z_of_x"}
+        self._dae = {
+            k: (ca.substitute(v, t, t + t_off) if k in ("ode", "alg") else v) for k, v in dae.items() if k != "z_of_x"
+        }
         self._dae["p"] = ca.vertcat(system.p, t_off)
+        self._z_of_x: ca.Function | None = None
         if opts.ode_form and system.z.numel():
             self._z_of_x = ca.Function("z_of_x", [t, system.x, system.p, system.u], [dae["z_of_x"]])
-        else:
-            self._z_of_x = None
 
     def _integrator(self, n: int, dt: float) -> ca.Function:
         key = (n, dt)
@@ -192,17 +207,25 @@ def _run(opts: AdaptiveOptions, setup: RunSetup, rec: Recorder, progress) -> dic
     U, dt, y_index = setup.U, setup.dt, tuple(setup.y_index)
     x = setup.x0
     z = system.consistent_z(0.0, x, p, setup.first_input())
-    stats = {"integrator_calls": 0, "steps": 0, "rhs_evaluations": 0}
+    stats = {"integrator_calls": 0, "steps": 0, "rhs_evaluations": 0, "chunk_retries": 0}
     k = 1  # next output sample to compute
+    chunk = opts.chunk
     while k < setup.n_out:
-        n = min(opts.chunk, setup.n_out - k)
+        n = min(chunk, setup.n_out - k)
         t0 = t_grid[k - 1]
         try:
-            xf, zf = runner.step(n, x, z, p, t0, U[:, k:k + n], dt)
+            xf, zf = runner.step(n, x, z, p, t0, U[:, k : k + n], dt)
         except RuntimeError as e:
-            raise RunFailure(f"{opts.name.upper()} failed between t = {t0:.6g} s and {t_grid[k + n - 1]:.6g} s: "
-                             f"{first_line(e)}", k, str(e)) from e
-        rec.Y[k:k + n] = runner.outputs(n, t_grid[k:k + n], xf, zf, p, U[:, k:k + n], y_index)
+            if n > 1:  # retry in shorter chunks: keeps every sample up to the failing one
+                chunk = max(1, n // 8)
+                stats["chunk_retries"] += 1
+                continue
+            raise RunFailure(
+                f"{opts.name.upper()} failed between t = {t0:.6g} s and {t_grid[k + n - 1]:.6g} s: {first_line(e)}",
+                k,
+                str(e),
+            ) from e
+        rec.Y[k : k + n] = runner.outputs(n, t_grid[k : k + n], xf, zf, p, U[:, k : k + n], y_index)
         x, z = xf[:, -1], zf[:, -1]
         st = runner.last_stats()
         stats["integrator_calls"] += 1

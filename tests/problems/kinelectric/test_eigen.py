@@ -7,17 +7,29 @@ import pytest
 
 from linearize.calibration import fit_frequencies
 from problems.kinelectric import KinelectricDrive
-from problems.kinelectric.calibration import (WHEELS, StiffnessPoint, fit_stiffness, linearize_at, model_frequency,
-                                              reduced_model, run_for_snapshots, stiffness_point)
+from problems.kinelectric.calibration import (
+    WHEELS,
+    StiffnessPoint,
+    fit_stiffness,
+    linearize_at,
+    model_frequency,
+    reduced_model,
+    run_for_snapshots,
+    stiffness_point,
+)
 from problems.kinelectric.reduced_model import CarrierHeldRotationalModel
 from problems.kinelectric.startup import StartupProblem
 from workbench.cli import main
 
 # operating points like the start-up's at 0.2 s and 2 s (keys in N, mesh phases in rad)
-POINTS_IM = [StiffnessPoint(0.2, "im-torque", 181.3, 181.3, 4.64, 4.64),
-             StiffnessPoint(2.0, "im-torque", 392.2, 392.2, 0.81, 0.81)]
-POINTS_OWN = [StiffnessPoint(0.2, "own-load", 77.0, 76.9, 4.64, 4.64),
-              StiffnessPoint(2.0, "own-load", 72.1, 72.0, 0.81, 0.81)]
+POINTS_IM = [
+    StiffnessPoint(0.2, "im-torque", 181.3, 181.3, 4.64, 4.64),
+    StiffnessPoint(2.0, "im-torque", 392.2, 392.2, 0.81, 0.81),
+]
+POINTS_OWN = [
+    StiffnessPoint(0.2, "own-load", 77.0, 76.9, 4.64, 4.64),
+    StiffnessPoint(2.0, "own-load", 72.1, 72.0, 0.81, 0.81),
+]
 
 
 @pytest.mark.parametrize("scale, exponent", [(0.6, 0.40), (1.7, 0.15), (0.3, 0.6)])
@@ -73,18 +85,26 @@ def test_gear_mode_damping_against_the_analytic_value_and_design(torque_source_r
     red = reduced_model(pb.drive)
     # the NLP's closed-form model against the full linearisation
     assert red.frequency_Hz(k_sp, k_rp) == pytest.approx(g.frequency_Hz, rel=1e-3)
-    assert float(model_frequency(pb.drive, stiffness_point(res, 0.2, "im-torque"), pb.drive.stiffness_scale,
-                                 pb.drive.stiffness_load_exponent)) == pytest.approx(g.frequency_Hz, rel=2e-3)
+    assert float(
+        model_frequency(
+            pb.drive, stiffness_point(res, 0.2, "im-torque"), pb.drive.stiffness_scale, pb.drive.stiffness_load_exponent
+        )
+    ) == pytest.approx(g.frequency_Hz, rel=2e-3)
     # D = 0.05 on each mesh's own reference mass: zeta = D sum e_i omega/omega_i
     zeta = red.damping_ratio(k_sp, k_rp, pb.drive.damping_factor)
     assert g.damping_ratio == pytest.approx(zeta, rel=0.02)
-    assert g.damping_ratio == pytest.approx(0.007, rel=0.1)  # the background estimate "zeta ~ 0.007", far below D = 0.05
+    assert g.damping_ratio == pytest.approx(
+        0.007, rel=0.1
+    )  # the background estimate "zeta ~ 0.007", far below D = 0.05
     assert g.frequency_Hz == pytest.approx(468.0, rel=0.01)  # calibrated set (fitted with the machine drives)
 
 
 def test_eigen_command_on_a_short_run_writes_summary(tmp_path, capsys):
     out = tmp_path / "eig"
-    assert main(["eigen", "kinelectric-startup", "--at", "0.05", "--keying", "im-torque", "--out", str(out), "--quiet"]) == 0
+    assert (
+        main(["eigen", "kinelectric-startup", "--at", "0.05", "--keying", "im-torque", "--out", str(out), "--quiet"])
+        == 0
+    )
     s = json.loads((out / "summary.json").read_text())
     assert {"points", "calibration", "campbell", "keyings"} <= set(s)
     (p,) = s["points"]
@@ -95,13 +115,16 @@ def test_eigen_command_on_a_short_run_writes_summary(tmp_path, capsys):
     assert str(out / "summary.json") in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("argv, text", [
-    (["--at", "9"], "outside the run"),
-    (["--at", "0.5", "--t-end", "0.3"], "outside the run"),
-    (["--at", "-0.1"], "outside the run"),
-    (["--at", "0.1", "--keying", "torque"], "invalid choice: 'torque'"),
-    (["--at", "0.1", "--wheels", "sun"], "unrecognized arguments: --wheels"),
-])
+@pytest.mark.parametrize(
+    "argv, text",
+    [
+        (["--at", "9"], "outside the run"),
+        (["--at", "0.5", "--t-end", "0.3"], "outside the run"),
+        (["--at", "-0.1"], "outside the run"),
+        (["--at", "0.1", "--keying", "torque"], "invalid choice: 'torque'"),
+        (["--at", "0.1", "--wheels", "sun"], "unrecognized arguments: --wheels"),
+    ],
+)
 def test_eigen_bad_input(argv, text, tmp_path, capsys):
     try:
         code = main(["eigen", "kinelectric-startup", *argv, "--out", str(tmp_path), "--quiet"])

@@ -25,8 +25,12 @@ def run():
     maps = pmsm_maps(settings)
     design = PmsmCurrentControlDesign.from_maps(maps, settings.pmsm_R_s, settings.pmsm_current_bandwidth)
     w = -2400 * 2 * np.pi / 60  # the ring at -2400 rpm
-    blocks = [MotionTarget("ring", 16.79e-3, speed=w), TorqueReference("ref", 10.0, 0.01),
-              PmsmDrive("pmsm", maps, settings.pmsm_R_s, design, digital=True, method="linear"), DcLink("dc", 48.0)]
+    blocks = [
+        MotionTarget("ring", 16.79e-3, speed=w),
+        TorqueReference("ref", 10.0, 0.01),
+        PmsmDrive("pmsm", maps, settings.pmsm_R_s, design, digital=True, method="linear"),
+        DcLink("dc", 48.0),
+    ]
     c = [("ref.torque", "pmsm.torque_ref"), ("ring.flange", "pmsm.shaft"), ("dc.dc", "pmsm.dc")]
     return simulate(System(blocks, c), 0.3, 80e3, solver=Sampled(rate=settings.control_rate)), maps
 

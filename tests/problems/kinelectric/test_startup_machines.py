@@ -1,10 +1,10 @@
-"""The coupled start-up with both drives: IM with field-oriented speed control, PMSM with torque control, 16 kHz digital control."""
+"""The coupled start-up with both drives: IM with field-oriented speed control, PMSM with torque control,
+16 kHz digital control."""
 
 import numpy as np
 import pytest
 
 from problems.kinelectric import StartupScenario, startup_problem
-from workbench import CVODES
 
 
 @pytest.fixture(scope="module")
@@ -38,8 +38,13 @@ def test_fast_path_agrees_with_the_slow_reference_loop():
     fast = pr.run("dynamic", t_end=0.02, fs=80e3)
     slow = pr.run("dynamic", t_end=0.02, fs=80e3, solver=pr.solver("cvodes", rtol=1e-10, atol=1e-10))
     assert slow.meta["solver"]["inner"]["solver"] == "cvodes"
-    for ch, scale in (("sun.speed", 10.0), ("pmsm.machine.i_q", 100.0), ("im.machine.i_q", 100.0), ("gear.rp1.force", 100.0),
-                      ("carrier.torque", 10.0)):
+    for ch, scale in (
+        ("sun.speed", 10.0),
+        ("pmsm.machine.i_q", 100.0),
+        ("im.machine.i_q", 100.0),
+        ("gear.rp1.force", 100.0),
+        ("carrier.torque", 10.0),
+    ):
         np.testing.assert_allclose(fast[ch], slow[ch], atol=2e-4 * scale, err_msg=ch)
 
 

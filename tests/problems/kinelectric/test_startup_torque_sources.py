@@ -25,7 +25,7 @@ def test_full_startup_reaches_paper_speeds():
     assert s["sun_speed_rpm_at_end"] == pytest.approx(12000.0, rel=5e-3)
     assert s["ring_speed_rpm_at_end"] == pytest.approx(-2400.0, rel=5e-3)
     assert s["speed_ratio_at_end"] == pytest.approx(-5.0, rel=1e-9)
-    assert s["sun_torque_Nm_max"] == pytest.approx(StartupScenario().im_torque_max, rel=1e-6)
+    assert s["im_torque_Nm_max"] == pytest.approx(StartupScenario().im_torque_max, rel=1e-6)
     assert s["pmsm_torque_Nm_at_0p2s"] == pytest.approx(10.0, rel=1e-9)
 
 

@@ -2,10 +2,11 @@
 
 import json
 
+import numpy as np
 import pytest
 
-from problems.planetary_layouts import CASES, LayoutSet, build
-from problems.planetary_layouts.layouts import referred_inertia
+from problems.planetary_layouts import CASES, LayoutSet, PlanetaryLayoutsProblem, build
+from problems.planetary_layouts.layouts import OUTPUT, referred_inertia
 from problems.planetary_layouts.report import verdicts
 from workbench.cli import main
 
@@ -25,13 +26,30 @@ def test_referred_inertia_of_a_held_carrier():
     assert referred_inertia(s, "carrier", 3) == pytest.approx(want, rel=1e-12)
 
 
+@pytest.mark.parametrize("case", ["held-none/ideal/3-planets", "held-ring/ideal/4-planets"])
+def test_the_output_settles_with_the_designed_time_constant(case):
+    """The brake is sized from the referred inertia for a 20 ms time constant: the simulated output speed must
+    approach its final value as exp(-t / 20 ms) after the drive's ramp (with none held the relative motion is
+    free, so the carrier sees the Schur complement of the train's mass matrix, not the rigid set)."""
+    problem = PlanetaryLayoutsProblem()
+    res = problem.run(case)
+    w = res[f"{OUTPUT[case.split('/')[0][len('held-') :]]}.speed"]
+    gap = w[-1] - w
+    window = (res.t >= 0.06) & (res.t <= 0.2)
+    slope = np.polyfit(res.t[window], np.log(gap[window]), 1)[0]
+    assert -1.0 / slope == pytest.approx(problem.layouts.time_constant, rel=1e-3)
+
+
 def test_a_few_layouts_through_the_command_line(tmp_path):
     cases = ["held-ring/ideal/4-planets", "held-none/ideal/5-planets", "held-sun/dynamic/3-planets"]
     argv = ["run", "planetary-layouts", "--t-end", "0.3", "--out", str(tmp_path), "--quiet"]
     assert main(argv + [a for c in cases for a in ("--case", c)]) == 0
     layouts = json.loads((tmp_path / "summary.json").read_text())["layouts"]
-    assert [(e["held"], e["gear"], e["planets"]) for e in layouts] == [("ring", "ideal", 4), ("none", "ideal", 5),
-                                                                        ("sun", "dynamic", 3)]
+    assert [(e["held"], e["gear"], e["planets"]) for e in layouts] == [
+        ("ring", "ideal", 4),
+        ("none", "ideal", 5),
+        ("sun", "dynamic", 3),
+    ]
     for e in layouts:
         assert all(v for v in verdicts(e).values() if v is not None), e
         assert {"build_s", "run_s", "willis_rel_err", "power_balance_rel", "static_torque_rel_err"} <= set(e)

@@ -9,6 +9,7 @@ import numpy as np
 from workbench.errors import InputError
 from workbench.maps.pmsm.table import PmsmMaps
 
+
 def periods_per_revolution(maps: PmsmMaps) -> int:
     """Number of map periods in one mechanical revolution (60 for p = 10)."""
     n = 2.0 * math.pi / maps.period
@@ -17,8 +18,7 @@ def periods_per_revolution(maps: PmsmMaps) -> int:
     return int(round(n))
 
 
-def torque_spectrum(maps: PmsmMaps, i_d: float, i_q: float, *, method: str = "linear",
-                    n_samples: int | None = None):
+def torque_spectrum(maps: PmsmMaps, i_d: float, i_q: float, *, method: str = "linear", n_samples: int | None = None):
     """Order spectrum of T over one mechanical revolution at fixed currents.
 
     T is sampled at the map's own angles (``method="linear"``: interpolation in the
@@ -71,9 +71,15 @@ def torque_ripple(maps: PmsmMaps, i_d: float, i_q: float, **kw) -> dict:
     wave = (amp[1:, None] * np.cos(k[1:, None] * x[None, :] + ph[1:, None])).sum(axis=0)
     mean = float(amp[0] * np.sign(np.cos(ph[0])))
     pp = float(np.max(wave) - np.min(wave))
-    rms = float(np.sqrt(np.mean(wave ** 2)))
-    return {"mean": mean, "peak_to_peak": pp, "half_pp_rel": pp / 2.0 / abs(mean),
-            "rms_rel": rms / abs(mean), "orders": orders, "amplitudes": amp}
+    rms = float(np.sqrt(np.mean(wave**2)))
+    return {
+        "mean": mean,
+        "peak_to_peak": pp,
+        "half_pp_rel": pp / 2.0 / abs(mean),
+        "rms_rel": rms / abs(mean),
+        "orders": orders,
+        "amplitudes": amp,
+    }
 
 
 def mean_torque(maps: PmsmMaps, i_d: float, i_q: float) -> float:

@@ -51,8 +51,9 @@ def write_pmsm_maps(maps: PmsmMaps, path, *, theta_unit: str = "rad") -> Path:
     return path
 
 
-def read_pmsm_maps(path, *, pole_pairs=None, period=None, names: dict | None = None,
-                   theta_unit: str | None = None) -> PmsmMaps:
+def read_pmsm_maps(
+    path, *, pole_pairs=None, period=None, names: dict | None = None, theta_unit: str | None = None
+) -> PmsmMaps:
     """Read maps from NPZ, MAT or long-format CSV (format by suffix).
 
     Parameters
@@ -130,8 +131,16 @@ def _from_dict(data: dict, source: str, *, pole_pairs=None, period=None) -> Pmsm
             pole_pairs = int(pole_pairs)
     if period is None and "period" in data:
         period = float(np.asarray(data["period"]).ravel()[0])
-    return PmsmMaps(np.ravel(data["i_d"]), np.ravel(data["i_q"]), np.ravel(data["theta"]),
-                    data["psi_d"], data["psi_q"], data["T"], pole_pairs, period)
+    return PmsmMaps(
+        np.ravel(data["i_d"]),
+        np.ravel(data["i_q"]),
+        np.ravel(data["theta"]),
+        data["psi_d"],
+        data["psi_q"],
+        data["T"],
+        pole_pairs,
+        period,
+    )
 
 
 def _write_csv(maps: PmsmMaps, path: Path, theta_unit: str) -> None:
@@ -142,13 +151,11 @@ def _write_csv(maps: PmsmMaps, path: Path, theta_unit: str) -> None:
     cols = [I, Q, TH, maps.psi_d, maps.psi_q, maps.T]
     data = np.column_stack([c.ravel() for c in cols])
     with open(path, "w", newline="") as fh:
-        fh.write(f"# workbench PMSM flux/torque map ({maps.shape[0]} x {maps.shape[1]} x "
-                 f"{maps.shape[2]})\n")
+        fh.write(f"# workbench PMSM flux/torque map ({maps.shape[0]} x {maps.shape[1]} x {maps.shape[2]})\n")
         fh.write(f"# pole_pairs = {maps.pole_pairs}\n")
         fh.write(f"# period_rad = {maps.period!r}\n")
         fh.write(f"i_d_A,i_q_A,theta_{theta_unit},psi_d_Wb,psi_q_Wb,T_Nm\n")
         np.savetxt(fh, data, delimiter=",", fmt="%.17g")
-
 
 
 def _read_csv(path: Path, pole_pairs, period, theta_unit) -> PmsmMaps:
@@ -181,8 +188,7 @@ def _read_csv(path: Path, pole_pairs, period, theta_unit) -> PmsmMaps:
                 header = [f.strip() for f in fields]
                 continue
             if len(fields) != len(header):
-                raise InputError(f"{path.name}:{lineno}",
-                                 f"row has {len(fields)} fields, header has {len(header)}")
+                raise InputError(f"{path.name}:{lineno}", f"row has {len(fields)} fields, header has {len(header)}")
             try:
                 rows.append([float(f) for f in fields])
             except ValueError:
@@ -206,10 +212,10 @@ def _read_csv(path: Path, pole_pairs, period, theta_unit) -> PmsmMaps:
     A = np.asarray(rows, dtype=float)
     axes_raw = [A[:, col["i_d_A"]], A[:, col["i_q_A"]], A[:, tcol]]
     axes, idx = [], []
-    for name, v in zip(("i_d_A", "i_q_A", "theta"), axes_raw):
-        if not np.all(np.isfinite(v)):
+    for name, column in zip(("i_d_A", "i_q_A", "theta"), axes_raw):
+        if not np.all(np.isfinite(column)):
             raise InputError(name, f"axis column holds NaN or infinite values in {path.name}")
-        u, inv = np.unique(v, return_inverse=True)
+        u, inv = np.unique(column, return_inverse=True)
         axes.append(u)
         idx.append(inv)
     shape = tuple(a.size for a in axes)
@@ -218,13 +224,13 @@ def _read_csv(path: Path, pole_pairs, period, theta_unit) -> PmsmMaps:
     counts = np.bincount(flat, minlength=n)
     if np.any(counts != 1):
         bad = int(np.argmax(counts != 1))
-        i, j, k = np.unravel_index(bad, shape)
+        i, j, m = np.unravel_index(bad, shape)
         what = "missing" if counts[bad] == 0 else f"given {counts[bad]} times"
         raise InputError(
             path.name,
             f"grid {shape} (i_d x i_q x theta) inferred from the distinct axis values is "
             f"not complete: point i_d={axes[0][i]!r}, i_q={axes[1][j]!r}, "
-            f"theta={axes[2][k]!r} is {what}",
+            f"theta={axes[2][m]!r} is {what}",
         )
     tabs = {}
     for key, c in (("psi_d", "psi_d_Wb"), ("psi_q", "psi_q_Wb"), ("T", "T_Nm")):
@@ -237,8 +243,7 @@ def _read_csv(path: Path, pole_pairs, period, theta_unit) -> PmsmMaps:
         pole_pairs = int(meta["pole_pairs"])
     if period is None and "period_rad" in meta:
         period = float(meta["period_rad"])
-    return PmsmMaps(axes[0], axes[1], axes[2] * scale, tabs["psi_d"], tabs["psi_q"], tabs["T"],
-               pole_pairs, period)
+    return PmsmMaps(axes[0], axes[1], axes[2] * scale, tabs["psi_d"], tabs["psi_q"], tabs["T"], pole_pairs, period)
 
 
 def _theta_scale(unit: str) -> float:

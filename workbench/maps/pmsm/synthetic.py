@@ -18,10 +18,20 @@ import numpy as np
 from workbench.errors import InputError
 from workbench.maps.pmsm.table import PARTIAL_NAMES, PmsmMaps, check_pole_pairs, default_period
 
-def linear_pmsm_maps(psi_f: float, L_d: float, L_q: float, p: int, *,
-                     i_d_range=(-300.0, 300.0), i_q_range=(-300.0, 300.0),
-                     n_id: int = 7, n_iq: int = 7, n_theta: int = 12,
-                     period: float | None = None) -> PmsmMaps:
+
+def linear_pmsm_maps(
+    psi_f: float,
+    L_d: float,
+    L_q: float,
+    p: int,
+    *,
+    i_d_range=(-300.0, 300.0),
+    i_q_range=(-300.0, 300.0),
+    n_id: int = 7,
+    n_iq: int = 7,
+    n_theta: int = 12,
+    period: float | None = None,
+) -> PmsmMaps:
     """Constant-inductance maps without harmonics (analytic tests).
 
     ``psi_d = L_d i_d + psi_f``, ``psi_q = L_q i_q``,
@@ -30,8 +40,8 @@ def linear_pmsm_maps(psi_f: float, L_d: float, L_q: float, p: int, *,
     """
     p = check_pole_pairs(p)
     period = default_period(p) if period is None else float(period)
-    i_d = np.linspace(*i_d_range, n_id)
-    i_q = np.linspace(*i_q_range, n_iq)
+    i_d = np.linspace(i_d_range[0], i_d_range[1], n_id)
+    i_q = np.linspace(i_q_range[0], i_q_range[1], n_iq)
     th = period * np.arange(n_theta) / n_theta
     I, Q, _ = np.meshgrid(i_d, i_q, th, indexing="ij")
     psi_d = L_d * I + psi_f
@@ -128,7 +138,7 @@ class SyntheticPmsmParams:
             raise InputError("cross_fraction", f"must be in [0, 1], got {self.cross_fraction!r}")
         L_md = (self.L_d - self.L_sigma) * (1 + u) ** 1.5
         i_f = self.psi_f * math.sqrt(1 + u) / L_md
-        E = L_md * i_f ** 2 / u
+        E = L_md * i_f**2 / u
         L_mq = self.cross_fraction * (self.L_q - self.L_sigma) * math.sqrt(1 + u)
         L_ql = (1 - self.cross_fraction) * (self.L_q - self.L_sigma) + self.L_sigma
         return {"L_md": L_md, "L_mq": L_mq, "i_f": i_f, "E": E, "L_dl": self.L_sigma, "L_ql": L_ql}
@@ -140,10 +150,9 @@ def _coenergy_sx(params: SyntheticPmsmParams, psi_k, W_c):
     c = params.main_path()
     i_d, i_q, th = ca.SX.sym("i_d"), ca.SX.sym("i_q"), ca.SX.sym("theta")
     th_el = p * th
-    u = (c["L_md"] * (i_d + c["i_f"]) ** 2 + c["L_mq"] * i_q ** 2) / c["E"]
+    u = (c["L_md"] * (i_d + c["i_f"]) ** 2 + c["L_mq"] * i_q**2) / c["E"]
     m = ca.sqrt((1 + params.sat_u_f) / (1 + u))
-    W = (0.5 * c["L_dl"] * i_d ** 2 + 0.5 * c["L_ql"] * i_q ** 2
-         + c["E"] * (ca.sqrt(1 + u) - ca.sqrt(1 + params.sat_u_f)))
+    W = 0.5 * c["L_dl"] * i_d**2 + 0.5 * c["L_ql"] * i_q**2 + c["E"] * (ca.sqrt(1 + u) - ca.sqrt(1 + params.sat_u_f))
     for order, phase, ak in zip(params.ripple_orders, params.ripple_phases, psi_k):
         # order per revolution nu = 6k p: electrical harmonic 6k of theta_el = p theta
         arg = (order / p) * th_el + phase
@@ -159,10 +168,19 @@ def _coenergy_function(params: SyntheticPmsmParams, psi_k, W_c) -> ca.Function:
     psi_q = ca.gradient(W, i_q)
     T = 1.5 * (ca.gradient(W, th) + p * (psi_d * i_q - psi_q * i_d))
     W_mag = 1.5 * (i_d * psi_d + i_q * psi_q) - 1.5 * W  # stored magnetic energy [J]
-    outs = [W, psi_d, psi_q, T,
-            ca.gradient(psi_d, i_d), ca.gradient(psi_d, i_q),
-            ca.gradient(psi_q, i_d), ca.gradient(psi_q, i_q),
-            ca.gradient(psi_d, th), ca.gradient(psi_q, th), W_mag]
+    outs = [
+        W,
+        psi_d,
+        psi_q,
+        T,
+        ca.gradient(psi_d, i_d),
+        ca.gradient(psi_d, i_q),
+        ca.gradient(psi_q, i_d),
+        ca.gradient(psi_q, i_q),
+        ca.gradient(psi_d, th),
+        ca.gradient(psi_q, th),
+        W_mag,
+    ]
     names = ["W_dq", "psi_d", "psi_q", "T", *PARTIAL_NAMES, "W_mag"]
     return ca.Function("synthetic_pmsm", [i_d, i_q, th], outs, ["i_d", "i_q", "theta"], names)
 
@@ -171,8 +189,7 @@ def _validate_ripple(params: SyntheticPmsmParams):
     base = 6 * params.pole_pairs
     n = len(params.ripple_orders)
     if len(params.ripple_amplitudes) != n or len(params.ripple_phases) != n:
-        raise InputError("ripple_amplitudes",
-                         "ripple_orders, ripple_amplitudes and ripple_phases need equal lengths")
+        raise InputError("ripple_amplitudes", "ripple_orders, ripple_amplitudes and ripple_phases need equal lengths")
     for o in params.ripple_orders:
         if int(o) != o or o <= 0 or o % base:
             raise InputError("ripple_orders", f"order {o!r} is not a positive multiple of 6 p = {base}")
@@ -191,8 +208,9 @@ def _reference_iq(params: SyntheticPmsmParams) -> float:
     if params.ripple_ref_torque < 0:
         lo, hi = float(params.i_q_range[0]), 0.0
     if f(lo) * f(hi) > 0:
-        raise InputError("ripple_ref_torque",
-                         f"{params.ripple_ref_torque!r} N m is not reached inside i_q_range at i_d = 0")
+        raise InputError(
+            "ripple_ref_torque", f"{params.ripple_ref_torque!r} N m is not reached inside i_q_range at i_d = 0"
+        )
     return float(brentq(f, lo, hi, xtol=1e-12))
 
 
@@ -229,10 +247,11 @@ def synthetic_ripple_coefficients(params: SyntheticPmsmParams):
         # |a + x b|^2 = A^2
         bb = abs(b) ** 2
         ab = (a * np.conj(b)).real
-        disc = ab ** 2 - bb * (abs(a) ** 2 - A ** 2)
+        disc = ab**2 - bb * (abs(a) ** 2 - A**2)
         if disc < 0:
-            raise InputError("ripple_amplitudes",
-                             f"order {order}: amplitude {A!r} N m is below what cogging alone gives")
+            raise InputError(
+                "ripple_amplitudes", f"order {order}: amplitude {A!r} N m is below what cogging alone gives"
+            )
         psi_k.append(float((-ab + math.sqrt(disc)) / bb))
     return psi_k, W_c, iq_ref
 
@@ -287,8 +306,7 @@ def synthetic_coenergy(params: SyntheticPmsmParams) -> ca.Function:
     return _coenergy_function(params, psi_k, W_c)
 
 
-def synthetic_pmsm_maps(params: SyntheticPmsmParams, n_id: int = 30,
-                        n_iq: int = 30, n_theta: int = 60) -> PmsmMaps:
+def synthetic_pmsm_maps(params: SyntheticPmsmParams, n_id: int = 30, n_iq: int = 30, n_theta: int = 60) -> PmsmMaps:
     """Energy-consistent synthetic maps sampled on a FEM-like grid (default the paper's 30 x 30 x 60).
 
     ``n_id`` x ``n_iq`` equidistant currents over ``params.i_d_range`` /
@@ -304,8 +322,8 @@ def synthetic_pmsm_maps(params: SyntheticPmsmParams, n_id: int = 30,
     f = synthetic_coenergy(params)
     p = params.pole_pairs
     period = default_period(p)
-    i_d = np.linspace(*params.i_d_range, int(n_id))
-    i_q = np.linspace(*params.i_q_range, int(n_iq))
+    i_d = np.linspace(params.i_d_range[0], params.i_d_range[1], int(n_id))
+    i_q = np.linspace(params.i_q_range[0], params.i_q_range[1], int(n_iq))
     th = period * np.arange(int(n_theta)) / int(n_theta)
     I, Q, TH = np.meshgrid(i_d, i_q, th, indexing="ij")
     N = I.size

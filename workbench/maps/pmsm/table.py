@@ -61,6 +61,7 @@ angles. The clamp distances ``clamp_id = i_d - clamp(i_d)`` and ``clamp_iq`` [A]
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -156,8 +157,9 @@ class PmsmMaps:
     period : float
     """
 
-    def __init__(self, i_d, i_q, theta, psi_d, psi_q, T, pole_pairs, period=None, *,
-                 partials=None, name: str = "pmsm_maps"):
+    def __init__(
+        self, i_d, i_q, theta, psi_d, psi_q, T, pole_pairs, period=None, *, partials=None, name: str = "pmsm_maps"
+    ):
         self.name = name
         self.pole_pairs = check_pole_pairs(pole_pairs)
         if period is None:
@@ -173,8 +175,7 @@ class PmsmMaps:
         self.i_q = check_axis(f"{name}.i_q", i_q, min_points=2)
         th = check_axis(f"{name}.theta", theta, min_points=2, period=period)
         shape = (self.i_d.size, self.i_q.size, th.size)
-        tabs = {k: check_values(f"{name}.{k}", v, shape)
-                for k, v in (("psi_d", psi_d), ("psi_q", psi_q), ("T", T))}
+        tabs = {k: check_values(f"{name}.{k}", v, shape) for k, v in (("psi_d", psi_d), ("psi_q", psi_q), ("T", T))}
         closed = abs(th[-1] - th[0] - period) <= 1e-9 * period
         if closed:
             if th.size < 3:
@@ -209,10 +210,9 @@ class PmsmMaps:
             missing = [k for k in PARTIAL_NAMES if k not in partials]
             if missing:
                 raise InputError(f"{name}.partials", f"missing tables {missing}")
-            self.partials = {k: check_values(f"{name}.partials.{k}", partials[k], self.shape)
-                             for k in PARTIAL_NAMES}
+            self.partials = {k: check_values(f"{name}.partials.{k}", partials[k], self.shape) for k in PARTIAL_NAMES}
         self._functions: dict[str, ca.Function] = {}
-        self._np_interp: dict[str, object] = {}
+        self._np_interp: dict[str, Any] = {}
 
     # ------------------------------------------------------------------ basics
     @property
@@ -244,9 +244,11 @@ class PmsmMaps:
         return {k: g[k] for k in PARTIAL_NAMES}
 
     def __repr__(self) -> str:
-        return (f"PmsmMaps(shape={self.shape}, i_d=[{self.i_d[0]:g}, {self.i_d[-1]:g}] A, "
-                f"i_q=[{self.i_q[0]:g}, {self.i_q[-1]:g}] A, period={self.period:.6g} rad, "
-                f"pole_pairs={self.pole_pairs})")
+        return (
+            f"PmsmMaps(shape={self.shape}, i_d=[{self.i_d[0]:g}, {self.i_d[-1]:g}] A, "
+            f"i_q=[{self.i_q[0]:g}, {self.i_q[-1]:g}] A, period={self.period:.6g} rad, "
+            f"pole_pairs={self.pole_pairs})"
+        )
 
     # ----------------------------------------------------------- interpolation
     def _stack(self) -> np.ndarray:
@@ -324,12 +326,18 @@ class PmsmMaps:
             y = ca.bspline(x, ca.DM(c.ravel(order="F")), [list(k) for k in knots], degrees, m, {})
         else:
             th, v = self._closed_theta()
-            f = ca.interpolant(f"{self.name}_lin", "linear", [self.i_d, self.i_q, th],
-                               v.ravel(order="F"), {"lookup_mode": lookup_modes(self.i_d, self.i_q, th)})
+            f = ca.interpolant(
+                f"{self.name}_lin",
+                "linear",
+                [self.i_d, self.i_q, th],
+                v.ravel(order="F"),
+                {"lookup_mode": lookup_modes(self.i_d, self.i_q, th)},
+            )
             y = f(x)
         outs = [y[i] for i in range(m)] + [clamp_id, clamp_iq]
-        fun = ca.Function(f"{self.name}_{method}", [i_d, i_q, theta], outs,
-                          ["i_d", "i_q", "theta"], list(OUTPUT_NAMES + CLAMP_NAMES))
+        fun = ca.Function(
+            f"{self.name}_{method}", [i_d, i_q, theta], outs, ["i_d", "i_q", "theta"], list(OUTPUT_NAMES + CLAMP_NAMES)
+        )
         self._functions[method] = fun
         return fun
 
@@ -362,8 +370,7 @@ class PmsmMaps:
         """
         if method not in _METHODS:
             raise InputError("method", f"must be one of {_METHODS}, got {method!r}")
-        a, b, t = np.broadcast_arrays(np.asarray(i_d, float), np.asarray(i_q, float),
-                                      np.asarray(theta, float))
+        a, b, t = np.broadcast_arrays(np.asarray(i_d, float), np.asarray(i_q, float), np.asarray(theta, float))
         shp = a.shape
         a, b, t = a.ravel(), b.ravel(), t.ravel()
         a_c = np.clip(a, self.i_d[0], self._hi_eff(self.i_d, method))
@@ -373,14 +380,16 @@ class PmsmMaps:
         if method == "bspline":
             if "nd" not in self._np_interp:
                 knots, degrees, c = self._spline()
-                self._np_interp["nd"] = NdBSpline(tuple(knots), np.moveaxis(c, 0, -1),
-                                                  tuple(degrees), extrapolate=False)
+                self._np_interp["nd"] = NdBSpline(
+                    tuple(knots), np.moveaxis(c, 0, -1), tuple(degrees), extrapolate=False
+                )
             vals = self._np_interp["nd"](pts)
         else:
             if "lin" not in self._np_interp:
                 th, v = self._closed_theta()
                 self._np_interp["lin"] = RegularGridInterpolator(
-                    (self.i_d, self.i_q, th), np.moveaxis(v, 0, -1), method="linear")
+                    (self.i_d, self.i_q, th), np.moveaxis(v, 0, -1), method="linear"
+                )
             vals = self._np_interp["lin"](pts)
         out = {k: vals[:, i].reshape(shp) for i, k in enumerate(OUTPUT_NAMES)}
         out["clamp_id"] = (a - np.clip(a, self.i_d[0], self.i_d[-1])).reshape(shp)
@@ -389,6 +398,13 @@ class PmsmMaps:
 
     def arrays(self) -> dict:
         """The axes, tables, ``pole_pairs`` and ``period`` (SI) as a dict (what the files hold)."""
-        return {"i_d": self.i_d, "i_q": self.i_q, "theta": self.theta, "psi_d": self.psi_d,
-                "psi_q": self.psi_q, "T": self.T, "pole_pairs": self.pole_pairs,
-                "period": self.period}
+        return {
+            "i_d": self.i_d,
+            "i_q": self.i_q,
+            "theta": self.theta,
+            "psi_d": self.psi_d,
+            "psi_q": self.psi_q,
+            "T": self.T,
+            "pole_pairs": self.pole_pairs,
+            "period": self.period,
+        }

@@ -274,7 +274,8 @@ def _slow_pole_notes(P, times) -> list[str]:
         el_s = ", ".join(f"{m.frequency_Hz:.3g} Hz (zeta {m.damping_ratio:.2f})" for m in el) or "none"
         L.append(
             f"- t = {t:g} s: slope of the PMSM torque over the ring angle dT/dtheta = "
-            f"{rec['pmsm_torque_angle_slope_Nm_per_rad']:+.2f} N m/rad; mechanical poles below the gear mode: "
+            f"{rec['pmsm_torque_angle_slope_Nm_per_rad']:+.2f} N m/rad; mechanical and electromechanical poles below "
+            "the gear mode: "
             f"{mech_s}; electrical/control poles below it (not listed): {el_s}."
         )
     L += [
@@ -433,7 +434,13 @@ def _readme(times, studies, primary, stiffness, summary) -> str:
         "NLP's model against the full linearisation of the whole system (machines, controls and all).",
         "- *damping ratio (analytic)*: zeta = D sum_i e_i (omega/omega_i) sqrt(c_i/k_i) for "
         f"D = {F['D']:g} on each mesh's own reference mass (e_i elastic-energy share, omega_i = sqrt(k_i/m_ref,i)): "
-        f"D on the gear pairs' masses gives the drivetrain's gear mode only {F['zeta'][0]:.4f}-{F['zeta'][1]:.4f}, "
+        "D on the gear pairs' masses gives the drivetrain's gear mode only "
+        + (
+            f"{F['zeta'][0]:.4f}"
+            if f"{F['zeta'][0]:.4f}" == f"{F['zeta'][1]:.4f}"
+            else f"{F['zeta'][0]:.4f}-{F['zeta'][1]:.4f}"
+        )
+        + ", "
         f"not {100 * F['D']:g} %.",
         "- The frozen snapshot depends on the mesh phase the run happens to be at (the sun-planet contact-line "
         f"stiffness varies by +-{F['phase_variation_pct']:.1f} % over a mesh period at the first point's load), "

@@ -8,8 +8,10 @@ calling CasADi from Python on large data: the virtual machine's evaluation
 and the conversion of the result (a ``DM``) into numpy, which costs about
 40 ns per number (measured: ``.full()`` on 100 MB takes 1.5 s).
 
-Where no C compiler is found, the same interface evaluates the function with
-CasADi's virtual machine, after a one-line warning (slower, same results).
+Libraries live in a verified cache (:mod:`workbench.compile_cache`). Where
+no C compiler is found, or compiling or loading fails, the same interface
+evaluates the function with CasADi's virtual machine, after a one-line
+:class:`CompilerWarning` (slower, same results); ``origin`` says which.
 
 All inputs and outputs must be dense; numbers are passed in column-major
 (Fortran) order, as CasADi stores them.
@@ -18,17 +20,15 @@ All inputs and outputs must be dense; numbers are passed in column-major
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import os
-import shutil
 import subprocess
-import tempfile
 import warnings
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
+from workbench.compile_cache import CompileCache, cache_key, compiler_identity, resolve_compiler
 from workbench.errors import InputError, WorkbenchError
 
 DEFAULT_FLAGS = ("-O3", "-ffast-math", "-fno-finite-math-only")
@@ -36,23 +36,11 @@ DEFAULT_FLAGS = ("-O3", "-ffast-math", "-fno-finite-math-only")
 
 
 class CompilerWarning(UserWarning):
-    """No C compiler: functions run on CasADi's virtual machine instead."""
+    """No C compiler, or compiling or loading failed: functions run on CasADi's virtual machine instead."""
 
 
-def find_compiler() -> str | None:
-    """The C compiler to use: ``$CC``, else ``cc`` or ``gcc`` on the PATH, else None."""
-    cc = os.environ.get("CC")
-    if cc and shutil.which(cc):
-        return cc
-    return shutil.which("cc") or shutil.which("gcc")
-
-
-def cache_dir() -> Path:
-    """Folder of compiled libraries (``$WORKBENCH_CACHE`` or ``~/.cache/drivetrain-workbench``)."""
-    root = os.environ.get("WORKBENCH_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "drivetrain-workbench")
-    path = Path(root)
-    path.mkdir(parents=True, exist_ok=True)
-    return path
+class CompileError(WorkbenchError):
+    """The C compiler failed on generated code."""
 
 
 class CompiledFunction:
@@ -88,39 +76,62 @@ class CompiledFunction:
         self.shape_in = [(f.size1_in(i), f.size2_in(i)) for i in range(f.n_in())]
         self.shape_out = [(f.size1_out(i), f.size2_out(i)) for i in range(f.n_out())]
         self.compiled = False
-        compiler = find_compiler() if compile else None
-        if compile and compiler is None:
-            warnings.warn(
-                "no C compiler found: running CasADi's virtual machine instead (slower, same results)",
-                CompilerWarning,
-                stacklevel=2,
-            )
-        if compiler is not None:
-            self._load(self._build(compiler, flags))
-            self.compiled = True
+        self.origin = "virtual machine"
+        """``"built"``, ``"loaded"`` (from the cache), ``"rebuilt"`` (a cache entry failed its check) or
+        ``"virtual machine"``."""
+        if not compile:
+            return
+        compiler = resolve_compiler()
+        if compiler is None:
+            self._fall_back("no C compiler found")
+            return
+        try:
+            self._compile_and_load(compiler, flags)
+        except (CompileError, OSError) as err:
+            self._fall_back(str(err).splitlines()[0])
+
+    def _fall_back(self, why: str) -> None:
+        warnings.warn(
+            f"{self.name}: {why}; running CasADi's virtual machine instead (slower, same results)",
+            CompilerWarning,
+            stacklevel=3,
+        )
 
     # ------------------------------------------------------------------ build
-    def _build(self, compiler: str, flags) -> Path:
-        blob = self.f.serialize() + "|" + " ".join(flags) + "|" + ca.CasadiMeta.version()
-        key = hashlib.sha1(blob.encode()).hexdigest()[:16]
-        so = cache_dir() / f"{self.name}_{key}.so"
-        if so.exists():
-            return so
-        with tempfile.TemporaryDirectory() as tmp:
-            c_file = Path(tmp) / f"{self.name}.c"
+    def _compile_and_load(self, compiler: str, flags) -> None:
+        cache = CompileCache()
+        key = cache_key(self.f.serialize(), " ".join(flags) + " | link -shared -lm", ca.CasadiMeta.version(), compiler_identity(compiler))
+        stem = f"{self.name}_{key}"
+
+        def build(tmp_so: Path, work: Path) -> None:
+            c_file = work / f"{self.name}.c"
             cwd = os.getcwd()
             try:
-                os.chdir(tmp)
+                os.chdir(work)
                 self.f.generate(c_file.name, {"with_header": False})
             finally:
                 os.chdir(cwd)
-            tmp_so = Path(tmp) / so.name
-            cmd = [compiler, "-shared", "-fPIC", *flags, "-o", str(tmp_so), str(c_file), "-lm"]
-            proc = subprocess.run(cmd, capture_output=True, text=True)
-            if proc.returncode != 0:
-                raise WorkbenchError(f"compiling {self.name} failed ({' '.join(cmd)}):\n{proc.stderr[-2000:]}")
-            shutil.move(str(tmp_so), so)
-        return so
+            # Compile and link in two steps: linking with -ffast-math would add gcc's
+            # crtfastmath.o, whose constructor sets flush-to-zero for the whole process
+            # (subnormal numbers in numpy would become 0 once the library is loaded).
+            o_file = work / f"{self.name}.o"
+            for cmd, product in (
+                ([compiler, "-c", "-fPIC", *flags, "-o", str(o_file), str(c_file)], o_file),
+                ([compiler, "-shared", "-o", str(tmp_so), str(o_file), "-lm"], tmp_so),
+            ):
+                proc = subprocess.run(cmd, capture_output=True, text=True)
+                if proc.returncode != 0 or not product.is_file():
+                    raise CompileError(f"compiling {self.name} failed ({' '.join(cmd)}): {proc.stderr[-2000:]}")
+
+        so = cache.library(stem, build)
+        try:
+            self._load(so)
+        except OSError:  # verified but not loadable (e.g. built for another libc): rebuild once
+            cache.discard(stem)
+            so = cache.library(stem, build)
+            self._load(so)
+        self.origin = cache.last_origin
+        self.compiled = True
 
     def _load(self, so: Path) -> None:
         self._lib = ctypes.CDLL(str(so))

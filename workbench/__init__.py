@@ -24,7 +24,7 @@ from workbench.block import (
     dq_port,
 )
 from workbench.composite import Composite
-from workbench.errors import InputError, SolverError, WorkbenchError
+from workbench.errors import InputError, RunInterrupted, SolverError, WorkbenchError
 from workbench.results import Results
 from workbench.solvers import CVODES, IDAS, RK4, Sampled, simulate, solver_options
 from workbench.system import System
@@ -49,6 +49,7 @@ __all__ = [
     "dq_port",
     "InputError",
     "SolverError",
+    "RunInterrupted",
     "WorkbenchError",
     "Results",
     "simulate",

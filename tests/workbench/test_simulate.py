@@ -7,7 +7,20 @@ import numpy as np
 import pytest
 import scipy.io
 
-from workbench import CVODES, IDAS, RK4, Block, Equations, InputError, Results, SolverError, System, Variable, simulate
+from workbench import (
+    CVODES,
+    IDAS,
+    RK4,
+    Block,
+    Equations,
+    InputError,
+    Port,
+    Results,
+    SolverError,
+    System,
+    Variable,
+    simulate,
+)
 from workbench.components.mechanics import Inertia, TorqueActuator
 from workbench.solvers import STATS_KEYS, solver_options
 
@@ -151,6 +164,39 @@ def test_solver_failure_says_when_and_keeps_the_partial_result():
     np.testing.assert_allclose(part["b.x"], 1.0 / (1.0 - part.t), rtol=2e-3)
     assert "IDASolve returned" in str(err)  # the solver's own verdict is passed on
     assert "failed" in part.meta
+
+
+class RunsDry(Block):
+    """dx/dt = -1, x(0) = 1.005, output y = sqrt(x): y is NaN from the first sample after t = 1.005 s."""
+
+    def states(self):
+        return [Variable("x", "1", 1.005)]
+
+    def outputs(self):
+        return [Port("y", "1")]
+
+    def equations(self, s):
+        return Equations(ode={"x": -1.0}, out={"y": ca.sqrt(s.x["x"])})
+
+
+@pytest.mark.parametrize("solver", ["rk4", "cvodes"])
+def test_a_non_finite_output_is_an_error_naming_channel_and_time(solver):
+    with pytest.raises(SolverError) as e:
+        simulate(System([RunsDry("d")]), 2.0, 100.0, solver=solver)
+    err = e.value
+    assert "output 'd.y' is not finite" in str(err) and "t = 1.01 s" in str(err)
+    part = err.partial
+    assert part.t[-1] == pytest.approx(1.0) and np.all(np.isfinite(part["d.y"]))
+    np.testing.assert_allclose(part["d.y"], np.sqrt(1.005 - part.t), atol=1e-6)
+
+
+def test_a_non_finite_output_may_be_kept_with_a_warning():
+    with pytest.warns(UserWarning, match="'d.y' is not finite"):
+        res = simulate(System([RunsDry("d")]), 2.0, 100.0, solver="rk4", nonfinite="warn")
+    assert res.meta["nonfinite"] == {"first_channel": "d.y", "first_time_s": pytest.approx(1.01)}
+    assert len(res.t) == 201 and np.isnan(res["d.y"][-1])
+    with pytest.raises(InputError, match="nonfinite"):
+        simulate(System([RunsDry("d")]), 1.0, 100.0, nonfinite="ignore")
 
 
 def test_results_round_trip_hdf5_mat_csv(tmp_path):

@@ -20,10 +20,13 @@ layout, the statistics keys and the failure path (:mod:`workbench.solvers.base`)
 from __future__ import annotations
 
 import dataclasses
+import signal
 import time
+import warnings
 from collections.abc import Callable, Iterable, Mapping
 
-from workbench.errors import InputError, SolverError
+from workbench import interrupts
+from workbench.errors import InputError, RunInterrupted, SolverError
 from workbench.results import Results
 from workbench.solvers.base import (
     STATS_KEYS,
@@ -82,6 +85,7 @@ def simulate(
     channels: Iterable[str] | None = None,
     progress: Callable[[float, float], None] | None = None,
     meta: Mapping | None = None,
+    nonfinite: str = "error",
     **settings,
 ) -> Results:
     """Integrate ``system`` from t = 0 to ``t_end`` and return the recorded outputs at ``fs``.
@@ -112,6 +116,10 @@ def simulate(
         ``progress(t_reached, t_end)`` after every chunk.
     meta : dict, optional
         Extra metadata to store with the result (e.g. the problem name).
+    nonfinite : str
+        A NaN or infinite recorded output is an error (``"error"``, default:
+        a :class:`SolverError` naming the channel and the time, the result
+        before it kept) or a warning with ``meta["nonfinite"]`` (``"warn"``).
     **settings
         Settings of the backend named by ``solver`` (e.g. ``rtol=1e-8``).
 
@@ -126,8 +134,10 @@ def simulate(
         For bad arguments, naming the field; for a setting the backend does
         not take; for a system the backend cannot run.
     SolverError
-        If the integration fails; ``err.partial`` holds the result up to
-        ``err.t_reached``.
+        If the integration fails or an output is not finite; ``err.partial``
+        holds the result up to ``err.t_reached``.
+    RunInterrupted
+        On Ctrl-C (a KeyboardInterrupt), with ``err.partial`` up to ``err.t_reached``.
     """
     if isinstance(solver, BackendOptions):
         if settings:
@@ -141,16 +151,42 @@ def simulate(
         opts = solver_options(solver, **settings)
     else:
         raise InputError("solver", f"expected a solver name ({', '.join(SOLVERS)}) or an option set, got {solver!r}")
+    if nonfinite not in ("error", "warn"):
+        raise InputError("nonfinite", f"expected 'error' or 'warn', got {nonfinite!r}")
     opts.check_system(system)
     setup = make_setup(system, t_end, fs, params, inputs, x0, channels, meta)
     rec = Recorder(setup)
     record = opts.record_at(fs)
     wall0 = time.perf_counter()
+
+    def checked_progress(t_reached: float, t_final: float) -> None:  # a safe point: between chunks
+        interrupts.check()
+        if progress is not None:
+            progress(t_reached, t_final)
+
     try:
-        stats = opts.run(setup, rec, progress)
+        with interrupts.soft_interrupts():
+            stats = opts.run(setup, rec, checked_progress)
     except RunFailure as f:
         partial = rec.results(record, {}, time.perf_counter() - wall0, kept=f.kept, failed=f.detail or f.message)
         raise SolverError(f.message, float(setup.t_grid[f.kept - 1]), partial) from None
+    except KeyboardInterrupt as stop:
+        kept = rec.done
+        partial = rec.results(record, {}, time.perf_counter() - wall0, kept=kept, failed="interrupted")
+        signum = stop.signum if isinstance(stop, interrupts.Stop) else signal.SIGINT
+        raise RunInterrupted(float(setup.t_grid[kept - 1]), partial, signum) from None
+    bad = rec.first_nonfinite()
+    if bad is not None:
+        k, channel = bad
+        t_bad = float(setup.t_grid[k])
+        if nonfinite == "error":
+            message = f"output '{channel}' is not finite (NaN or inf) at t = {t_bad:.6g} s"
+            partial = rec.results(record, stats, time.perf_counter() - wall0, kept=max(k, 1), failed=message)
+            raise SolverError(message, float(setup.t_grid[max(k, 1) - 1]), partial)
+        warnings.warn(f"output '{channel}' is not finite (NaN or inf) from t = {t_bad:.6g} s", stacklevel=2)
+        res = rec.results(record, stats, time.perf_counter() - wall0)
+        res.meta["nonfinite"] = {"first_channel": channel, "first_time_s": t_bad}
+        return res
     return rec.results(record, stats, time.perf_counter() - wall0)
 
 

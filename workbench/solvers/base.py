@@ -22,6 +22,7 @@ from __future__ import annotations
 import dataclasses
 import fnmatch
 import math
+import os
 import warnings
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
@@ -95,9 +96,62 @@ def positive(field_name: str, value, *, allow_inf: bool = False) -> float:
 
 def whole(field_name: str, value, low: int = 1) -> int:
     """``value`` as an int >= ``low``, or an :class:`InputError` naming the field."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer)) or int(value) != value or value < low:
+    if not is_real(value) or not math.isfinite(value) or int(value) != value or value < low:
         raise InputError(field_name, f"must be a whole number >= {low}, got {value!r}")
     return int(value)
+
+
+MEMORY_BUDGET_ENV = "WORKBENCH_MEMORY_BUDGET"
+"""Environment variable: the largest result a run may hold in memory, in bytes or with a unit (``"8GiB"``)."""
+
+
+def memory_budget() -> float:
+    """The result-size budget in bytes: ``$WORKBENCH_MEMORY_BUDGET``, else half the machine's memory."""
+    text = os.environ.get(MEMORY_BUDGET_ENV, "").strip()
+    if text:
+        units = {"": 1, "B": 1, "KIB": 2**10, "MIB": 2**20, "GIB": 2**30, "TIB": 2**40, "KB": 1e3, "MB": 1e6, "GB": 1e9}
+        number = text.rstrip("KMGTiBb ")
+        unit = text[len(number) :].strip().upper()
+        try:
+            value = float(number) * units[unit]
+        except (ValueError, KeyError):
+            raise InputError(MEMORY_BUDGET_ENV, f"expected bytes or a size such as '8GiB', got {text!r}") from None
+        if not (math.isfinite(value) and value > 0):
+            raise InputError(MEMORY_BUDGET_ENV, f"expected a size > 0, got {text!r}")
+        return value
+    try:
+        return 0.5 * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return 8 * 2**30
+
+
+def sample_count(t_end: float, fs: float) -> int:
+    """The number of output intervals ``t_end · fs`` (checked; see :func:`output_grid`)."""
+    if not (is_real(t_end) and math.isfinite(t_end) and t_end > 0):
+        raise InputError("t_end", f"end time must be a finite number > 0 s, got {t_end!r}")
+    if not (is_real(fs) and math.isfinite(fs) and fs > 0):
+        raise InputError("fs", f"sampling rate must be a finite number > 0 Hz, got {fs!r}")
+    n = float(t_end) * float(fs)
+    if not math.isfinite(n):
+        raise InputError("t_end/fs", f"t_end · fs = {n!r} samples is not a finite number")
+    if round(n) < 1 or abs(n - round(n)) > 1e-9 * max(1.0, n):
+        raise InputError(
+            "fs", f"t_end · fs = {n!r} must be a whole number of samples >= 1 (t_end = {t_end!r} s, fs = {fs!r} Hz)"
+        )
+    return int(round(n))
+
+
+def check_result_size(n_samples: int, n_channels: int, t_end: float, fs: float) -> None:
+    """Refuse a run whose result would not fit the memory budget, saying how much it would need."""
+    need = 8.0 * (n_samples + 1) * (n_channels + 1)
+    budget = memory_budget()
+    if need > budget:
+        raise InputError(
+            "t_end/fs",
+            f"the run would hold {need / 2**30:.3g} GiB of results ({n_samples + 1:,} samples x {n_channels} "
+            f"channels at t_end = {t_end:g} s, fs = {fs:g} Hz), more than the budget of {budget / 2**30:.3g} GiB; "
+            f"record fewer channels, lower fs, split the run, or raise ${MEMORY_BUDGET_ENV}",
+        )
 
 
 def output_grid(t_end: float, fs: float) -> np.ndarray:
@@ -109,16 +163,9 @@ def output_grid(t_end: float, fs: float) -> np.ndarray:
         ``t_end`` if <= 0 or not finite; ``fs`` if <= 0, or if t_end · fs is
         not (within 1e-9) a whole number >= 1.
     """
-    if not (is_real(t_end) and math.isfinite(t_end) and t_end > 0):
-        raise InputError("t_end", f"end time must be a finite number > 0 s, got {t_end!r}")
-    if not (is_real(fs) and math.isfinite(fs) and fs > 0):
-        raise InputError("fs", f"sampling rate must be a finite number > 0 Hz, got {fs!r}")
-    n = t_end * fs
-    if round(n) < 1 or abs(n - round(n)) > 1e-9 * max(1.0, n):
-        raise InputError(
-            "fs", f"t_end · fs = {n!r} must be a whole number of samples >= 1 (t_end = {t_end!r} s, fs = {fs!r} Hz)"
-        )
-    return np.arange(round(n) + 1) / fs
+    n = sample_count(t_end, fs)
+    check_result_size(n, 0, t_end, fs)  # the grid alone must fit
+    return np.arange(n + 1) / fs
 
 
 def input_matrix(system: System, inputs: Mapping[str, InputValue] | None, t_grid: np.ndarray) -> np.ndarray:
@@ -208,11 +255,13 @@ class RunSetup:
 
 def make_setup(system: System, t_end: float, fs: float, params, inputs, x0, channels, meta) -> RunSetup:
     """Check the arguments of a run and build its :class:`RunSetup` (InputError naming the field)."""
+    y_index = output_selection(system, channels)
+    check_result_size(sample_count(t_end, fs), len(y_index) + len(system.u_names), t_end, fs)
     t_grid = output_grid(t_end, fs)
     p = system.parameters(params)
     x = system.start_state(x0, p) / system.x_scale
     U = input_matrix(system, inputs, t_grid)
-    return RunSetup(system, t_grid, p, x, U, output_selection(system, channels), dict(meta or {}))
+    return RunSetup(system, t_grid, p, x, U, y_index, dict(meta or {}))
 
 
 class Recorder:
@@ -222,6 +271,20 @@ class Recorder:
         self.setup = setup
         self.Y = np.empty((setup.n_out, len(setup.y_index)))
         self.Y[0] = setup.first_outputs()
+        self.done = 1
+        """Rows of ``Y`` written so far (the backends advance it after each chunk)."""
+
+    def first_nonfinite(self) -> tuple[int, str] | None:
+        """The first sample and channel with a NaN or infinite value among the written rows, or None."""
+        step = 65536
+        for k0 in range(0, self.done, step):
+            block = self.Y[k0 : min(self.done, k0 + step)]
+            bad = ~np.isfinite(block)
+            if bad.any():
+                row = int(np.argmax(bad.any(axis=1)))
+                col = int(np.argmax(bad[row]))
+                return k0 + row, self.setup.system.y_names[self.setup.y_index[col]]
+        return None
 
     def results(
         self, options: dict, stats: dict, wall: float, kept: int | None = None, failed: str | None = None
@@ -335,6 +398,7 @@ def evaluate_without_states(setup: RunSetup, rec: Recorder) -> dict:
         u = setup.U[:, k]
         z = s.consistent_z(float(setup.t_grid[k]), setup.x0, setup.p, u)
         rec.Y[k] = np.asarray(s.output_function(setup.t_grid[k], setup.x0, z, setup.p, u)).ravel()[setup.y_index]
+        rec.done = k + 1
     return {"integrator_calls": 0, "steps": 0, "rhs_evaluations": 0}
 
 

@@ -196,6 +196,7 @@ def _run(opts: RK4, setup: RunSetup, rec: Recorder, progress) -> dict:
             )
         x = X[:, -1].copy()
         k += m
+        rec.done = k
         if progress is not None:
             progress(float(t_grid[k - 1]), float(t_grid[-1]))
     return {

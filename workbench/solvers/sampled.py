@@ -35,6 +35,9 @@ from workbench.solvers.fixed_step import RK4, ode_functions, rk4_steps
 from workbench.solvers.sundials import CVODES, IDAS, AdaptiveOptions, integrator
 from workbench.system import System
 
+MAX_OUTPUTS_PER_PERIOD = 64
+"""Output samples per control period a sampled run supports (its period function unrolls them)."""
+
 
 @dataclass(frozen=True)
 class Sampled(BackendOptions):
@@ -114,6 +117,13 @@ class Sampled(BackendOptions):
                 f"output rate {fs!r} Hz must be a whole multiple of the control rate {self.rate!r} Hz (ratio {m:g})",
             )
         m = int(round(m))
+        if m > MAX_OUTPUTS_PER_PERIOD:
+            raise InputError(
+                "fs",
+                f"output rate {fs!r} Hz gives {m} output samples per control period; at most "
+                f"{MAX_OUTPUTS_PER_PERIOD} are supported (the period function is built per output sample): "
+                f"use fs <= {MAX_OUTPUTS_PER_PERIOD * self.rate:g} Hz",
+            )
         n_out = setup.n_out - 1
         if n_out % m:
             raise InputError(
@@ -283,6 +293,7 @@ def _run_compiled(opts: Sampled, lay: SampledLayout, setup: RunSetup, rec: Recor
         if bad.any():
             kept = cols.start + int(np.argmax(bad))
             raise RunFailure(f"sampled RK4 run produced non-finite states at t = {t_grid[kept]:.6g} s", kept)
+        rec.done = cols.stop
         x, pending = xn, pn  # (after a last, partly padded call these are not used)
         k += n
         if progress is not None:
@@ -339,7 +350,8 @@ def _run_reference(opts: Sampled, lay: SampledLayout, setup: RunSetup, rec: Reco
         rhs += st.get("nfevals", 0)
         X[:, -1] = lay.mask * X[:, -1] + (1 - lay.mask) * x_digital
         rec.Y[cols] = np.asarray(y_map(t_grid[cols][None, :], X, p, Uk)).T
+        rec.done = cols.stop
         x, pending = X[:, -1], cmd
-        if progress is not None and (k + 1) % max(1, n_periods // 100) == 0:
+        if progress is not None:
             progress(float(t_grid[cols.stop - 1]), float(t_grid[-1]))
     return {"control_periods": n_periods, "integrator_calls": n_periods, "steps": steps, "rhs_evaluations": rhs}

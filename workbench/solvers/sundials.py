@@ -79,6 +79,9 @@ class AdaptiveOptions(BackendOptions):
     def casadi_options(self) -> dict:
         """The integrator options CasADi takes."""
         opts = {"abstol": self.atol, "reltol": self.rtol, "max_num_steps": int(self.max_num_steps)}
+        # a failing step re-evaluates the right-hand side many times; its NaN/inf warnings (thousands of
+        # lines) are not printed: the failure itself reaches the user as a SolverError with the solver's verdict
+        opts["show_eval_warnings"] = False
         if math.isfinite(self.max_step):
             opts["max_step_size"] = self.max_step
         return opts
@@ -226,6 +229,7 @@ def _run(opts: AdaptiveOptions, setup: RunSetup, rec: Recorder, progress) -> dic
                 str(e),
             ) from e
         rec.Y[k : k + n] = runner.outputs(n, t_grid[k : k + n], xf, zf, p, U[:, k : k + n], y_index)
+        rec.done = k + n
         x, z = xf[:, -1], zf[:, -1]
         st = runner.last_stats()
         stats["integrator_calls"] += 1

@@ -10,17 +10,30 @@ folder (default ``reports/<problem>/``):
 
 ``--solver``, ``--rtol``, ``--atol`` and ``--step`` reach the problem's run;
 a setting its solver does not take is refused before anything runs.
+
+Every option and the output folder are checked before anything runs; files
+are written through :class:`~workbench.output_folder.OutputFolder` (staged,
+replaced together at the end, one command per folder). A run that fails
+writes the finished cases and its partial result to ``results-failed.h5``;
+Ctrl-C or SIGTERM to ``results-interrupted.h5`` (exit 130 or 143). In both
+cases the earlier ``results.h5``, summary and report stay as they were.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import math
+import shutil
+import signal
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from importlib import metadata
 from pathlib import Path
 
-from workbench.errors import InputError, SolverError, WorkbenchError
+from workbench import interrupts
+from workbench.errors import InputError, RunInterrupted, SolverError, WorkbenchError
+from workbench.output_folder import OutputFolder, deferred_signals, strict_json
 from workbench.problem import available_problems, load_problem
 
 COMMAND_GROUP = "workbench.commands"
@@ -28,6 +41,17 @@ COMMAND_GROUP = "workbench.commands"
 
 SOLVER_FLAGS = {"rtol": "--rtol", "atol": "--atol", "max_step": "--step"}
 """Backend setting → the flag that gives it."""
+RUN_FLAGS = {"t_end": "--t-end", "fs": "--fs", "t_end/fs": "--t-end/--fs"}
+"""Run-front argument → the flag that gives it."""
+EXIT_CODES: dict[int, int] = {int(signal.SIGINT): 130, int(signal.SIGTERM): 143}
+
+
+def check_positive_flags(args, flags: dict[str, str]) -> None:
+    """Each given numeric flag is a finite number > 0, or an InputError naming the flag."""
+    for key, flag in flags.items():
+        value = getattr(args, key, None)
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise InputError(flag, f"expected a finite number > 0, got {value!r}")
 
 
 def progress_bar(label: str):
@@ -88,45 +112,76 @@ def cmd_run(args) -> int:
             raise InputError(
                 "--case", f"'{c}' is not a case of {problem.name}; valid cases are: {', '.join(problem.cases)}"
             )
+    check_positive_flags(args, {"t_end": "--t-end", "fs": "--fs"})
     solver = solver_from_flags(problem, args)
-    out = Path(args.out) if args.out else Path("reports") / problem.name
-    out.mkdir(parents=True, exist_ok=True)
-    runs = {}
-    for c in cases:
-        progress = None if args.quiet else progress_bar(f"{problem.name} [{c}]")
-        try:
-            runs[c] = problem.run(c, t_end=args.t_end, fs=args.fs, solver=solver, progress=progress)
-        except SolverError as err:
-            kept = save_failed(out, runs, c, err)
-            raise WorkbenchError(
-                f"case '{c}' failed: {err}; the finished cases and the partial run are in {kept}"
-            ) from err
-    summary = problem.summary(runs)
-    h5 = out / "results.h5"
-    if h5.exists():
-        h5.unlink()  # one file per invocation: never mix runs of different invocations
-    for c, res in runs.items():
-        res.save(h5, group=c.replace("/", "|"))
-    files = problem.report(runs, summary, out)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    print(f"wrote {h5}")
-    print(f"wrote {out / 'summary.json'}")
-    for f in files:
+    with OutputFolder(args.out or Path("reports") / problem.name) as folder:
+        runs = {}
+        for c in cases:
+            progress = None if args.quiet else progress_bar(f"{problem.name} [{c}]")
+            try:
+                interrupts.check()  # a stop asked for while the last case was being reported
+                runs[c] = problem.run(c, t_end=args.t_end, fs=args.fs, solver=solver, progress=progress)
+            except SolverError as err:
+                kept = save_partial(folder, "results-failed.h5", runs, c, err.partial)
+                raise WorkbenchError(
+                    f"case '{c}' failed: {err}; the finished cases and the partial run are in {kept}"
+                ) from err
+            except KeyboardInterrupt as stop:  # in the integration (RunInterrupted, with the partial run) or before
+                partial = stop.partial if isinstance(stop, RunInterrupted) else None
+                if runs or partial is not None:
+                    setattr(stop, "saved", save_partial(folder, "results-interrupted.h5", runs, c, partial))  # noqa: B010
+                raise
+            except InputError as err:
+                raise InputError(RUN_FLAGS.get(err.field, err.field), err.message) from None
+        summary = problem.summary(runs)
+        with deferred_signals(), writing(folder, runs):  # the new set is written whole, or not at all
+            h5 = folder.staging / "results.h5"
+            for c, res in runs.items():
+                res.save(h5, group=c.replace("/", "|"))
+            problem.report(runs, summary, folder.staging)
+            (folder.staging / "summary.json").write_text(strict_json(summary))
+            written = folder.commit()
+    for f in written:
         print(f"wrote {f}")
     return 0
 
 
-def save_failed(out: Path, runs: dict, case: str, err: SolverError) -> Path:
-    """Write the finished runs and the failed one's partial result to ``out/results-failed.h5`` (the earlier
-    ``results.h5``, summary and report stay as they were); returns the file."""
-    path = out / "results-failed.h5"
-    if path.exists():
-        path.unlink()
-    for c, res in runs.items():
-        res.save(path, group=c.replace("/", "|"))
-    if err.partial is not None:
-        err.partial.save(path, group=case.replace("/", "|"))
-    return path
+REPORT_ALLOWANCE = 16 * 2**20
+"""Bytes allowed for a report's figures and text beside the results, when checking the free space."""
+
+
+@contextmanager
+def writing(folder: OutputFolder, runs: dict | None = None) -> Iterator[None]:
+    """Check the free space for ``runs`` first (HDF5 does not survive a full disk well), then turn a failed
+    write (a full disk, a lost mount) into a WorkbenchError saying where; the earlier files stay."""
+    need = REPORT_ALLOWANCE + sum(
+        res.t.nbytes + sum(v.nbytes for v in res.data.values()) for res in (runs or {}).values() if res is not None
+    )
+    free = shutil.disk_usage(folder.path).free
+    if need > free:
+        raise WorkbenchError(
+            f"not enough space in {folder.path}: the results need about {need / 2**20:.1f} MiB, "
+            f"{free / 2**20:.1f} MiB are free; nothing there was changed"
+        )
+    try:
+        yield
+    except OSError as err:
+        raise WorkbenchError(
+            f"writing into {folder.path} failed ({err.strerror or err}); nothing there was changed"
+        ) from None
+
+
+def save_partial(folder: OutputFolder, name: str, runs: dict, case: str, partial) -> Path:
+    """Write the finished runs and the stopped one's partial result to ``name`` in the folder (nothing else
+    there changes); returns the file."""
+    with deferred_signals(), writing(folder, runs | {case: partial}):
+        path = folder.staging / name
+        for c, res in runs.items():
+            res.save(path, group=c.replace("/", "|"))
+        if partial is not None:
+            partial.save(path, group=case.replace("/", "|"))
+        folder.commit()
+    return folder.path / name
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -169,11 +224,29 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    try:
-        return args.func(args)
-    except WorkbenchError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+    # SIGINT and SIGTERM ask a run to stop at its next chunk (workbench.interrupts); a second one stops at once
+    with interrupts.soft_interrupts((signal.SIGINT, signal.SIGTERM)):
+        try:
+            code = args.func(args)
+            late = interrupts.pending()  # a signal held back while the files were written
+            if late:
+                name = signal.Signals(late).name
+                print(
+                    f"interrupted by {name} after the command's files were written (they are complete)", file=sys.stderr
+                )
+                return EXIT_CODES.get(late, 130)
+            return code
+        except WorkbenchError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
+        except KeyboardInterrupt as stop:
+            signum = getattr(stop, "signum", None) or interrupts.pending() or signal.SIGINT
+            where = f" at t = {stop.t_reached:.6g} s" if isinstance(stop, RunInterrupted) else ""
+            saved = getattr(stop, "saved", None)
+            kept = f"; the finished cases and the partial run are in {saved}" if saved else ""
+            name = signal.Signals(signum).name
+            print(f"interrupted by {name}{where}{kept}; earlier results are unchanged", file=sys.stderr)
+            return EXIT_CODES.get(signum, 130)
 
 
 if __name__ == "__main__":

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from workbench.errors import InputError, unknown_name
+from workbench.errors import InputError, reading, unknown_name
 
 FORMAT = "drivetrain-workbench results 1"
 
@@ -133,10 +133,23 @@ class Results:
 
     @classmethod
     def load(cls, path: str | Path, group: str | None = None) -> Results:
-        """Read a result written by :meth:`save` (from ``group`` if given)."""
+        """Read a result written by :meth:`save` (from ``group`` if given).
+
+        Raises
+        ------
+        InputError
+            Naming the file: not HDF5, not a workbench result, damaged; an
+            unknown group (the groups listed), or no group given for a file
+            that holds several runs.
+        """
         import h5py
 
-        with h5py.File(path, "r") as root:
+        path = Path(path)
+        if not path.is_file():
+            raise InputError(str(path), "no such file")
+        if not h5py.is_hdf5(path):
+            raise InputError(str(path), "is not an HDF5 file, so not a workbench result file")
+        with reading(path, "workbench result file"), h5py.File(path, "r") as root:
             if group is not None and group not in root:
                 raise unknown_name("result group", group, list(root))
             f = root[group] if group else root
@@ -182,6 +195,35 @@ class Results:
         mdict["meta_json"] = json.dumps(self.meta, default=_json_default)
         savemat(path, mdict, do_compression=True, long_field_names=True)
         return path
+
+    @classmethod
+    def from_mat(cls, path: str | Path) -> Results:
+        """Read a MATLAB file written by :meth:`to_mat` back (channel names, units and metadata restored).
+
+        Raises
+        ------
+        InputError
+            Naming the file if it is not such a file or is damaged.
+        """
+        from scipy.io import loadmat
+
+        path = Path(path)
+        if not path.is_file():
+            raise InputError(str(path), "no such file")
+        with reading(path, "MAT file written by Results.to_mat"):
+            raw = loadmat(path, squeeze_me=True, struct_as_record=False, chars_as_strings=True)
+            for key in ("t", "units", "channel_names", "meta_json"):
+                if key not in raw:
+                    raise InputError(str(path), f"holds no '{key}': not a file written by Results.to_mat")
+            names, units = raw["channel_names"], raw["units"]
+            t = np.atleast_1d(np.asarray(raw["t"], dtype=float))
+            data, unit_of = {}, {}
+            for key in names._fieldnames:
+                name = str(getattr(names, key))
+                data[name] = np.atleast_1d(np.asarray(raw[key], dtype=float))
+                unit_of[name] = str(getattr(units, key)) if not isinstance(getattr(units, key), np.ndarray) else ""
+            meta = json.loads(str(raw["meta_json"]))
+        return cls(t, data, unit_of, meta)
 
     def to_csv(self, path: str | Path, channels: list[str] | None = None) -> Path:
         """Write selected channels (default: all) as CSV; the header gives ``name [unit]``."""

@@ -16,7 +16,7 @@ from collections.abc import Callable, Mapping
 import casadi as ca
 
 from workbench.block import Block, Body, Elastic, Equations, Flange, Parameter, Port, Symbols, Variable
-from workbench.checks import is_real
+from workbench.checks import is_positive, is_real
 from workbench.errors import InputError
 
 
@@ -49,7 +49,7 @@ class Inertia(Block):
     def __init__(
         self, name: str, J: float, *, angle_scale: float = 1.0e3, speed_scale: float = 1.0e3, tags: tuple[str, ...] = ()
     ):
-        if not is_real(J) or not J > 0:
+        if not is_positive(J):
             raise InputError(f"{name}.J", f"moment of inertia must be > 0 kg m², got {J!r}")
         self._body = (angle_scale, speed_scale, tuple(tags))
         super().__init__(name, J=J)
@@ -199,7 +199,7 @@ class TorqueRamp(Block):
     """
 
     def __init__(self, name: str, torque: float, rise_time: float):
-        if not rise_time > 0:
+        if not is_positive(rise_time):
             raise InputError(f"{name}.rise_time", f"rise time must be > 0 s, got {rise_time!r}")
         super().__init__(name, torque=torque, rise_time=rise_time)
 

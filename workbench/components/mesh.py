@@ -86,6 +86,7 @@ import casadi as ca
 import numpy as np
 
 from workbench.block import Block, Elastic, Equations, Flange, Parameter, Port, Symbols, Variable
+from workbench.checks import is_positive
 from workbench.components.gear_geometry import GearPair
 from workbench.errors import InputError
 from workbench.maps.mesh_stiffness import MeshStiffnessTable
@@ -160,7 +161,7 @@ class GearMesh(Block):
             raise InputError(f"{name}.table", f"expected a MeshStiffnessTable, got {type(table).__name__}")
         if not D >= 0:
             raise InputError(f"{name}.D", f"damping factor must be >= 0, got {D!r}")
-        if not scale > 0:
+        if not is_positive(scale):
             raise InputError(f"{name}.scale", f"stiffness scale must be > 0, got {scale!r}")
         self.pair, self.table, self.own_load_key = pair, table, bool(own_load_key)
         if self.own_load_key:

@@ -25,6 +25,7 @@ import math
 import casadi as ca
 
 from workbench.block import Block, Body, Equations, Flange, Parameter, Port, Symbols, Variable
+from workbench.checks import is_positive
 from workbench.components.gear_geometry import check_planetary_teeth
 from workbench.composite import Composite
 from workbench.errors import InputError
@@ -109,7 +110,7 @@ class IdealPlanetaryGear(Block):
         planet_speed_scale: float = 1.0e3,
     ):
         check_planetary_teeth(z_sun, z_planet, z_ring, n_planets)
-        if not m_n > 0:
+        if not is_positive(m_n):
             raise InputError(f"{name}.m_n", f"normal module must be > 0 m, got {m_n!r}")
         if not 0 <= beta < math.pi / 2:
             raise InputError(f"{name}.beta", f"helix angle must be in [0, pi/2) rad, got {beta!r}")
@@ -274,7 +275,7 @@ class PlanetBearing(Block):
     """
 
     def __init__(self, name: str, r_carrier: float, m_planet: float = 0.0):
-        if not r_carrier > 0:
+        if not is_positive(r_carrier):
             raise InputError(f"{name}.r_carrier", f"carrier radius must be > 0 m, got {r_carrier!r}")
         self.r_carrier = r_carrier
         super().__init__(name, m_planet=m_planet)

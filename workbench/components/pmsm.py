@@ -50,6 +50,7 @@ import math
 import casadi as ca
 
 from workbench.block import Block, Body, Equations, Flange, Parameter, Port, Storage, Symbols, Variable, dq_port
+from workbench.checks import is_positive
 from workbench.errors import InputError
 from workbench.maps.pmsm import PmsmMaps
 
@@ -113,7 +114,7 @@ class PmsmEdq(Block):
             raise InputError(f"{name}.method", f"must be 'bspline' or 'linear', got {method!r}")
         if magnetic_energy is not None and not isinstance(magnetic_energy, ca.Function):
             raise InputError(f"{name}.magnetic_energy", "expected a casadi.Function (i_d, i_q, theta) -> W_mag")
-        if not current_scale > 0:
+        if not is_positive(current_scale):
             raise InputError(f"{name}.current_scale", f"must be > 0 A, got {current_scale!r}")
         if not J_rotor >= 0:
             raise InputError(f"{name}.J_rotor", f"rotor inertia must be >= 0 kg m², got {J_rotor!r}")

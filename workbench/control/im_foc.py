@@ -55,6 +55,7 @@ import casadi as ca
 import numpy as np
 
 from workbench.block import Block, Equations, Parameter, Port, Symbols, Variable
+from workbench.checks import is_positive
 from workbench.components.induction import InductionMachineParams
 from workbench.errors import InputError
 
@@ -102,7 +103,7 @@ class InductionFocDesign:
     def __post_init__(self):
         for f in ("current_bandwidth", "torque_max", "t_mag", "psi_min", "speed_t_aw", "w_fw"):
             v = getattr(self, f)
-            if not v > 0:
+            if not is_positive(v, allow_inf=True):  # inf: no limit (w_fw: no field weakening)
                 raise InputError(f, f"must be > 0, got {v!r}")
         for f in ("speed_kp", "speed_ki"):
             v = getattr(self, f)

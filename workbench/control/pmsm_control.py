@@ -47,7 +47,7 @@ import casadi as ca
 import numpy as np
 
 from workbench.block import Block, Equations, Parameter, Port, Symbols, Variable
-from workbench.checks import is_real
+from workbench.checks import is_positive, is_real
 from workbench.errors import InputError
 
 REFERENCES = ("id0", "mtpa")
@@ -142,7 +142,7 @@ def torque_current_table(maps, reference: str = "mtpa", i_max: float | None = No
         else min(-maps.i_q[0], maps.i_q[-1])
     )
     i_max = float(lim if i_max is None else min(i_max, lim))
-    if not i_max > 0:
+    if not is_positive(i_max):
         raise InputError("i_max", f"must be > 0 A and inside the map grid, got {i_max!r}")
     I = np.linspace(0.0, i_max, n)
     if reference == "id0":
@@ -311,7 +311,7 @@ class PmsmCurrentControlDesign:
     def check(self):
         """Raise :class:`InputError` naming the gain if a current loop is not stable."""
         g = self.gains()
-        if not g["t_aw"] > 0:
+        if not is_positive(g["t_aw"], allow_inf=True):
             raise InputError("t_aw", f"anti-windup time constant must be > 0 s, got {g['t_aw']!r}")
         for ax in ("d", "q"):
             kp, ki = g[f"kp_{ax}"], g[f"ki_{ax}"]

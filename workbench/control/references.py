@@ -5,6 +5,7 @@ from __future__ import annotations
 import casadi as ca
 
 from workbench.block import Block, Equations, Parameter, Port, Symbols
+from workbench.checks import is_positive
 from workbench.errors import InputError
 
 
@@ -25,7 +26,7 @@ class SpeedRamp(Block):
     """
 
     def __init__(self, name: str, slope: float, target: float, t_start: float = 0.0):
-        if not slope > 0:
+        if not is_positive(slope, allow_inf=True):
             raise InputError(f"{name}.slope", f"ramp slope must be > 0 rad/s^2, got {slope!r}")
         super().__init__(name, slope=slope, target=target, t_start=t_start)
 
@@ -56,7 +57,7 @@ class TorqueReference(Block):
     """
 
     def __init__(self, name: str, torque: float, rise_time: float):
-        if not rise_time > 0:
+        if not is_positive(rise_time):
             raise InputError(f"{name}.rise_time", f"rise time must be > 0 s, got {rise_time!r}")
         super().__init__(name, torque=torque, rise_time=rise_time)
 

@@ -35,7 +35,7 @@ import numpy as np
 
 from workbench.checks import is_real
 from workbench.components.gear_geometry import GearPair
-from workbench.errors import InputError
+from workbench.errors import InputError, check_magic, reading
 from workbench.maps.axes import check_axis, check_values, lookup_modes
 from workbench.units import DEG_TO_RAD, RAD_TO_DEG
 
@@ -622,11 +622,13 @@ class MeshStiffnessTable:
     @classmethod
     def from_npz(cls, path) -> MeshStiffnessTable:
         """Load a table saved by :meth:`save_npz` (arrays ``angle``, ``load``, ``values``, SI)."""
-        with np.load(path) as data:
-            missing = [k for k in ("angle", "load", "values") if k not in data]
-            if missing:
-                raise InputError("mesh_stiffness.npz", f"{path}: missing array(s) {missing}")
-            return cls(data["angle"], data["load"], data["values"])
+        with reading(path, "mesh-stiffness table"):
+            check_magic(path, b"PK\x03\x04", "NPZ archive")
+            with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as data:
+                missing = [k for k in ("angle", "load", "values") if k not in data]
+                if missing:
+                    raise InputError("mesh_stiffness.npz", f"{path}: missing array(s) {missing}")
+                return cls(data["angle"], data["load"], data["values"])
 
     @classmethod
     def from_csv(cls, path, angle_unit: str = "rad", load_unit: str = "N") -> MeshStiffnessTable:
@@ -650,7 +652,8 @@ class MeshStiffnessTable:
         """
         angle_scale = _unit_scale("angle_unit", angle_unit, {"rad": 1.0, "deg": DEG_TO_RAD})
         load_scale = _unit_scale("load_unit", load_unit, {"N": 1.0, "kN": 1.0e3})
-        rows = _read_csv_rows(path)
+        with reading(path, "mesh-stiffness table"):
+            rows = _read_csv_rows(path)
         if len(rows) < 2:
             raise InputError("mesh_stiffness.csv", f"{path}: needs a header row and at least one data row")
         header, body = rows[0], rows[1:]
@@ -690,7 +693,7 @@ def _unit_scale(field: str, unit: str, scales: dict) -> float:
 
 
 def _read_csv_rows(path) -> list[list[str]]:
-    text = Path(path).read_text()
+    text = Path(path).read_text(encoding="utf-8-sig", errors="replace")
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
     return [[c.strip() for c in row] for row in csv.reader(lines)]
 

@@ -24,12 +24,16 @@ from pathlib import Path
 
 import numpy as np
 
-from workbench.errors import InputError
+from workbench.errors import InputError, check_magic, reading
 from workbench.maps.pmsm.table import PmsmMaps
 
 _CSV_COLUMNS = ("i_d_A", "i_q_A", "psi_d_Wb", "psi_q_Wb", "T_Nm")
 FORMATS = (".npz", ".mat", ".csv")
 """File suffixes :func:`read_pmsm_maps` and :func:`write_pmsm_maps` know."""
+
+
+NPZ_MAGIC = b"PK\x03\x04"
+"""The first bytes of an NPZ archive (a zip file)."""
 
 
 def write_pmsm_maps(maps: PmsmMaps, path, *, theta_unit: str = "rad") -> Path:
@@ -80,15 +84,17 @@ def read_pmsm_maps(
         raise InputError(str(path), "no such file")
     if names is not None and suffix != ".mat":
         raise InputError("names", f"variable names apply to MAT files only, not to {suffix}")
-    if suffix == ".npz":
-        if theta_unit not in (None, "rad"):
-            raise InputError("theta_unit", "NPZ files are in SI (rad); theta_unit does not apply")
-        with np.load(path, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
-        return _from_dict(data, str(path), pole_pairs=pole_pairs, period=period)
-    if suffix == ".mat":
-        return _read_mat(path, names, theta_unit or "rad", pole_pairs, period)
-    return _read_csv(path, pole_pairs, period, theta_unit)
+    with reading(path, "PMSM map"):
+        if suffix == ".npz":
+            if theta_unit not in (None, "rad"):
+                raise InputError("theta_unit", "NPZ files are in SI (rad); theta_unit does not apply")
+            check_magic(path, NPZ_MAGIC, "NPZ archive")
+            with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as z:  # (closed even if the zip is bad)
+                data = {k: z[k] for k in z.files}
+            return _from_dict(data, str(path), pole_pairs=pole_pairs, period=period)
+        if suffix == ".mat":
+            return _read_mat(path, names, theta_unit or "rad", pole_pairs, period)
+        return _read_csv(path, pole_pairs, period, theta_unit)
 
 
 def _suffix(path: Path) -> str:
@@ -99,9 +105,7 @@ def _suffix(path: Path) -> str:
 
 
 def _read_mat(path: Path, names, theta_unit: str, pole_pairs, period) -> PmsmMaps:
-    import scipy.io
-
-    raw = scipy.io.loadmat(path)
+    raw = read_mat_variables(path)
     names = dict(names or {})
     data = {}
     for k in ("i_d", "i_q", "theta", "psi_d", "psi_q", "T", "pole_pairs", "period"):
@@ -119,6 +123,34 @@ def _read_mat(path: Path, names, theta_unit: str, pole_pairs, period) -> PmsmMap
     return _from_dict(data, str(path), pole_pairs=pole_pairs, period=period)
 
 
+def read_mat_variables(path: Path) -> dict:
+    """The variables of a MAT file: v4-v7 through scipy, v7.3 (HDF5) through h5py (arrays transposed back from
+    MATLAB's column-major storage)."""
+    import h5py
+    import scipy.io
+
+    if not h5py.is_hdf5(path):
+        return scipy.io.loadmat(path)
+    out = {}
+    with h5py.File(path, "r") as f:
+        for name, item in f.items():
+            if isinstance(item, h5py.Dataset) and not name.startswith("#"):
+                value = item[()]
+                out[name] = np.asarray(value).T if np.ndim(value) > 1 else np.asarray(value)
+    return out
+
+
+def whole_pole_pairs(value, where: str) -> int:
+    """Pole pairs from a file: a whole number >= 1, or an InputError naming where it came from."""
+    try:
+        v = float(np.asarray(value).ravel()[0])
+    except (TypeError, ValueError, IndexError):
+        raise InputError(where, f"pole_pairs must be a whole number >= 1, got {value!r}") from None
+    if not (math.isfinite(v) and v >= 1 and v == int(v)):
+        raise InputError(where, f"pole_pairs must be a whole number >= 1, got {value!r}")
+    return int(v)
+
+
 def _from_dict(data: dict, source: str, *, pole_pairs=None, period=None) -> PmsmMaps:
     for k in ("i_d", "i_q", "theta", "psi_d", "psi_q", "T"):
         if k not in data:
@@ -126,9 +158,7 @@ def _from_dict(data: dict, source: str, *, pole_pairs=None, period=None) -> Pmsm
     if pole_pairs is None:
         if "pole_pairs" not in data:
             raise InputError("pole_pairs", f"missing in {source}; pass pole_pairs=")
-        pole_pairs = np.asarray(data["pole_pairs"]).ravel()[0]
-        if float(pole_pairs) == int(pole_pairs):
-            pole_pairs = int(pole_pairs)
+        pole_pairs = whole_pole_pairs(data["pole_pairs"], f"{source}: pole_pairs")
     if period is None and "period" in data:
         period = float(np.asarray(data["period"]).ravel()[0])
     return PmsmMaps(
@@ -172,7 +202,9 @@ def _read_csv(path: Path, pole_pairs, period, theta_unit) -> PmsmMaps:
         ``theta_rad`` / ``theta_deg`` fixes the unit itself.
     """
     meta, header, rows = {}, None, []
-    with open(path, newline="") as fh:
+    # utf-8-sig: a byte-order mark is not part of the first line; bytes that are not UTF-8 (a Latin-1 comment)
+    # become U+FFFD, so a comment reads and a data field holding one is named as non-numeric
+    with open(path, newline="", encoding="utf-8-sig", errors="replace") as fh:
         for lineno, line in enumerate(fh, start=1):
             s = line.strip()
             if not s:
@@ -181,7 +213,7 @@ def _read_csv(path: Path, pole_pairs, period, theta_unit) -> PmsmMaps:
                 body = s.lstrip("#").strip()
                 if "=" in body:
                     k, _, v = body.partition("=")
-                    meta[k.strip()] = v.strip()
+                    meta[k.strip()] = (v.strip(), lineno)
                 continue
             fields = next(csv.reader([s]))
             if header is None:
@@ -240,9 +272,14 @@ def _read_csv(path: Path, pole_pairs, period, theta_unit) -> PmsmMaps:
     if pole_pairs is None:
         if "pole_pairs" not in meta:
             raise InputError("pole_pairs", f"not in {path.name}; pass pole_pairs=")
-        pole_pairs = int(meta["pole_pairs"])
+        text, lineno = meta["pole_pairs"]
+        pole_pairs = whole_pole_pairs(text.split()[0] if text.split() else text, f"{path.name}:{lineno}")
     if period is None and "period_rad" in meta:
-        period = float(meta["period_rad"])
+        text, lineno = meta["period_rad"]
+        try:
+            period = float(text.split()[0])
+        except (ValueError, IndexError):
+            raise InputError(f"{path.name}:{lineno}", f"period_rad must be a number in rad, got {text!r}") from None
     return PmsmMaps(axes[0], axes[1], axes[2] * scale, tabs["psi_d"], tabs["psi_q"], tabs["T"], pole_pairs, period)
 
 

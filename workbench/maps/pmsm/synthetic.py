@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from workbench.checks import is_real
 from workbench.errors import InputError
 from workbench.maps.pmsm.table import PARTIAL_NAMES, PmsmMaps, check_pole_pairs, default_period
 
@@ -39,6 +40,9 @@ def linear_pmsm_maps(
     currents [A]. Both interpolations reproduce these (bi)linear functions exactly.
     """
     p = check_pole_pairs(p)
+    for field, v in (("psi_f", psi_f), ("L_d", L_d), ("L_q", L_q)):
+        if not (is_real(v) and math.isfinite(v)):
+            raise InputError(field, f"expected a finite number (Wb or H), got {v!r}")
     period = default_period(p) if period is None else float(period)
     i_d = np.linspace(i_d_range[0], i_d_range[1], n_id)
     i_q = np.linspace(i_q_range[0], i_q_range[1], n_iq)

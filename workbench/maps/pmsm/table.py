@@ -98,14 +98,20 @@ def default_period(pole_pairs: int) -> float:
 
 
 def check_pole_pairs(p) -> int:
-    """``p`` as a positive integer number of pole pairs, or an :class:`InputError`."""
+    """``p`` as a whole number of pole pairs in 1 ... :data:`MAX_POLE_PAIRS`, or an :class:`InputError`."""
+    if isinstance(p, bool):
+        raise InputError("pole_pairs", f"must be a positive integer, got {p!r}")
     try:
         pi = int(p)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InputError("pole_pairs", f"must be a positive integer, got {p!r}") from None
-    if pi != p or pi < 1:
-        raise InputError("pole_pairs", f"must be a positive integer, got {p!r}")
+    if pi != p or not 1 <= pi <= MAX_POLE_PAIRS:
+        raise InputError("pole_pairs", f"must be a whole number in 1 ... {MAX_POLE_PAIRS}, got {p!r}")
     return pi
+
+
+MAX_POLE_PAIRS = 1000
+"""Far above any machine (a large direct-drive generator has some hundred); beyond it a value is a mistake."""
 
 
 def _wrap_np(theta, theta0: float, period: float) -> np.ndarray:

@@ -33,6 +33,7 @@ from problems.kinelectric.eigen_report import point_record, write_report
 from problems.kinelectric.parameters import KinelectricDrive
 from problems.kinelectric.startup import StartupProblem
 from workbench.errors import InputError
+from workbench.output_folder import OutputFolder, deferred_signals
 
 REPORT_DIR = Path("reports") / "kinelectric-eigen"
 KEYINGS = ("both", "im-torque", "own-load")
@@ -161,9 +162,17 @@ class KinelectricEigenStudy:
         parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
     def run(self, args: argparse.Namespace) -> list[Path]:
-        return eigen_study(
-            args.at, out_dir=args.out, keying=args.keying, stiffness=args.stiffness, t_end=args.t_end, quiet=args.quiet
-        )
+        with OutputFolder(args.out or REPORT_DIR) as folder:
+            eigen_study(
+                args.at,
+                out_dir=folder.staging,
+                keying=args.keying,
+                stiffness=args.stiffness,
+                t_end=args.t_end,
+                quiet=args.quiet,
+            )
+            with deferred_signals():
+                return folder.commit()
 
 
 def kinelectric_eigen_study() -> KinelectricEigenStudy:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import replace
 from pathlib import Path
 
@@ -22,6 +21,7 @@ from problems.kinelectric.calibration import (
 from problems.kinelectric.report import describe_solver
 from problems.kinelectric.stiffness import gear_pairs, key_gain, line_load, stiffness_tables
 from workbench.maps.mesh_stiffness import ISO_LOAD_EXPONENT
+from workbench.output_folder import strict_json
 from workbench.units import rad_s_to_rpm
 
 ORDERS = (60.0, 95.0, 120.0, 190.0)
@@ -255,7 +255,7 @@ def write_report(out: Path, times, studies, primary: str, stiffness: str) -> lis
         "frf_pmsm_to_carrier_peak": frf_peaks,
         "f0_vs_load": curves,
     }
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    (out / "summary.json").write_text(strict_json(summary))
     files.append(out / "summary.json")
     (out / "README.md").write_text(_readme(times, studies, primary, stiffness, summary))
     files.append(out / "README.md")

@@ -103,13 +103,16 @@ def _gear_figures(problem, runs, out_dir: Path) -> list[Path]:
         fig.savefig(path, dpi=130)
         written.append(path)
     fig, (ax,) = figure(size=(7.5, 3.5))
-    for gear in ("dynamic", "ideal"):  # ideal on top: it is the smooth reference
+    gears = [g for g in ("dynamic", "ideal") if g in runs]  # ideal on top: it is the smooth reference
+    t_end = min(runs[g].t[-1] for g in gears)
+    t0, t1 = (0.5, 1.5) if t_end >= 1.5 else (0.0, t_end)  # the resonance's window, or the whole of a short run
+    for gear in gears:
         res = runs[gear]
-        m = (res.t >= 0.5) & (res.t <= 1.5)
+        m = (res.t >= t0) & (res.t <= t1)
         ax.plot(res.t[m], res["carrier.torque"][m], lw=0.6 if gear == "dynamic" else 1.5, label=f"{gear} gear")
     ax.set_xlabel("time t in s")
     ax.set_ylabel("carrier reaction torque in N m")
-    ax.set_title("Carrier torque, ideal vs dynamic gear, t = 0.5 ... 1.5 s")
+    ax.set_title(f"Carrier torque, {' vs '.join(gears)} gear, t = {t0:g} ... {t1:g} s")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     path = out_dir / "carrier_torque_zoom.png"
@@ -119,6 +122,8 @@ def _gear_figures(problem, runs, out_dir: Path) -> list[Path]:
 
 
 def _fmt(v) -> str:
+    if v is None:
+        return "n/a"
     if isinstance(v, float):
         return "n/a" if math.isnan(v) else f"{v:.6g}"
     if isinstance(v, list):

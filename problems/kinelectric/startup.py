@@ -24,7 +24,6 @@ inertias the same way (:class:`~workbench.components.mesh.GearMesh`).
 from __future__ import annotations
 
 import fnmatch
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -338,12 +337,12 @@ class StartupProblem:
             "carrier_torque_Nm_mean_last_s": float(np.mean(res["carrier.torque"][last])),
             "im_torque_Nm_max": float(np.max(res["im.torque"])),
             "pmsm_torque_Nm_mean_last_s": float(np.mean(res["pmsm.torque"][last])),
-            "overshoot_pct": float(100.0 * (np.max(res["sun.speed"][after]) / target - 1.0))
-            if after.any()
-            else math.nan,
+            "overshoot_pct": float(100.0 * (np.max(res["sun.speed"][after]) / target - 1.0)) if after.any() else None,
             "wall_time_s": float(res.meta["stats"]["wall_time_s"]),
             "realtime_factor": float(res.meta["stats"]["wall_time_s"] / t[-1]),
         }
+        if not after.any():
+            out["undefined"] = {"overshoot_pct": f"the run ends before the speed ramp does (at {ramp_end:.4g} s)"}
         if t[-1] >= 0.2:
             out["pmsm_torque_Nm_at_0p2s"] = res.at("pmsm.torque", 0.2)
         if t[-1] >= 7.0:

@@ -28,7 +28,6 @@ current limits. The stiffness is the own-load calibrated set
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from dataclasses import asdict, dataclass
@@ -45,8 +44,11 @@ from linearize.tuning import symbolic_linear_model
 from problems.kinelectric.metrics import carrier_oscillation
 from problems.kinelectric.parameters import GEAR_MODE_WHEELS as WHEELS
 from problems.kinelectric.startup import StartupProblem, startup_problem
+from workbench.checks import is_real
 from workbench.control.active_damping import ActiveDamping
 from workbench.control.delay import PadeDelay
+from workbench.errors import InputError
+from workbench.output_folder import OutputFolder, deferred_signals, strict_json
 from workbench.solvers import simulate
 from workbench.solvers.sampled import hold_blocks
 from workbench.system import System
@@ -73,6 +75,12 @@ class TuningSettings:
     stiffness: str = "mesh-average"
     t_end: float = 7.0
     fs: float = 16e3
+
+    def __post_init__(self):
+        z = self.zeta_min
+        if not (is_real(z) and math.isfinite(z) and 0.0 < z < 1.0):
+            raise InputError("zeta_min", f"the required damping ratio must lie in (0, 1), got {z!r}")
+
     max_outer: int = 40
 
 
@@ -231,7 +239,7 @@ def study(out_dir=None, *, settings: TuningSettings = TuningSettings(), print_le
         "settings": asdict(s),
     }
     files = _figures(out, cont, ops, res0, res1, result, before, s.zeta_min)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    (out / "summary.json").write_text(strict_json(summary))
     (out / "README.md").write_text(_readme(summary))
     return summary | {"files": [str(f) for f in files + [out / "summary.json", out / "README.md"]]}
 
@@ -360,8 +368,15 @@ def register(subparsers) -> None:
 def _cmd_tune(args) -> int:
     from dataclasses import replace
 
+    try:
+        settings = replace(TuningSettings(), zeta_min=args.zeta_min)
+    except InputError as err:
+        raise InputError("--zeta-min", err.message) from None
     # a TuningFailed (infeasible, IPOPT's status and the binding constraints) is a WorkbenchError: the CLI prints it
-    summary = study(args.out, settings=replace(TuningSettings(), zeta_min=args.zeta_min))
-    for f in summary["files"]:
+    with OutputFolder(args.out or REPORT_DIR) as folder:
+        study(folder.staging, settings=settings)
+        with deferred_signals():
+            written = folder.commit()
+    for f in written:
         print(f"wrote {f}")
     return 0

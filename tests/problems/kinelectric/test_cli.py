@@ -75,8 +75,8 @@ def test_run_with_machines_and_digital_control(tmp_path):
             ["run", "kinelectric-startup", "--fs", "20000", "--t-end", "0.01", "--quiet"],
             "whole multiple of the control rate",
         ),
-        (["run", "kinelectric-startup", "--t-end", "0", "--quiet"], "t_end"),
-        (["run", "kinelectric-startup", "--fs", "-1", "--quiet"], "fs"),
+        (["run", "kinelectric-startup", "--t-end", "0", "--quiet"], "--t-end: expected a finite number > 0"),
+        (["run", "kinelectric-startup", "--fs", "-1", "--quiet"], "--fs: expected a finite number > 0"),
         (
             ["run", "kinelectric-startup", "--gear", "rigid", "--quiet"],
             "--case: 'rigid' is not a case of kinelectric-startup",

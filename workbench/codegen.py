@@ -100,7 +100,8 @@ class CompiledFunction:
     # ------------------------------------------------------------------ build
     def _compile_and_load(self, compiler: str, flags) -> None:
         cache = CompileCache()
-        key = cache_key(self.f.serialize(), " ".join(flags) + " | link -shared -lm", ca.CasadiMeta.version(), compiler_identity(compiler))
+        build_flags = " ".join(flags) + " | link -shared -lm"
+        key = cache_key(self.f.serialize(), build_flags, ca.CasadiMeta.version(), compiler_identity(compiler))
         stem = f"{self.name}_{key}"
 
         def build(tmp_so: Path, work: Path) -> None:

@@ -85,15 +85,19 @@ def test_a_folder_of_another_user_is_not_used(cache):
 
 
 def test_a_read_only_folder_falls_back_with_a_warning(cache):
-    if os.getuid() == 0:
-        pytest.skip("root may write into a read-only folder")
     cache.mkdir(mode=0o700)
-    os.chmod(cache, 0o500)
+    if os.getuid() == 0:  # root writes through permission bits: make the folder a read-only mount instead
+        if subprocess.run(["mount", "-t", "tmpfs", "-o", "ro,mode=0700", "tmpfs", str(cache)]).returncode:
+            pytest.skip("root writes into any folder and no read-only tmpfs can be mounted here")
+        undo = ["umount", str(cache)]
+    else:
+        os.chmod(cache, 0o500)
+        undo = ["chmod", "700", str(cache)]
     try:
         with pytest.warns(CacheWarning, match="not writable"):
             assert value(CompiledFunction(square_sum("read_only_case"))) == 15.0
     finally:
-        os.chmod(cache, 0o700)
+        subprocess.run(undo)
 
 
 def test_a_compiler_named_by_cc_must_exist(cache, monkeypatch):

@@ -497,6 +497,10 @@ def test_bad_start_values_name_the_field():
         with pytest.raises(InputError) as e:
             simulate(sys_, 0.1, 100.0, x0=bad)
         assert e.value.field == "x0" and "m.angle" in str(e.value)
+    for name, bad in (("m.speed", float("nan")), ("m.angle", float("inf"))):  # not IDA_FIRST_RES_FAIL
+        with pytest.raises(InputError) as e:
+            simulate(sys_, 0.1, 100.0, x0={name: bad})
+        assert e.value.field == name and "must be finite" in str(e.value)
 
 
 def test_numpy_numbers_are_numbers_and_booleans_are_not():

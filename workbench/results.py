@@ -140,7 +140,7 @@ class Results:
         InputError
             Naming the file: not HDF5, not a workbench result, damaged; an
             unknown group (the groups listed), or no group given for a file
-            that holds several runs.
+            that holds several runs (a file of one run needs none).
         """
         import h5py
 
@@ -154,7 +154,9 @@ class Results:
                 raise unknown_name("result group", group, list(root))
             f = root[group] if group else root
             runs = [k for k, v in root.items() if getattr(v, "attrs", {}).get("format") == FORMAT]
-            if group is None and f.attrs.get("format") != FORMAT and runs:
+            if group is None and f.attrs.get("format") != FORMAT and len(runs) == 1:
+                f = root[runs[0]]  # the file holds one run: that is the one meant
+            elif group is None and f.attrs.get("format") != FORMAT and runs:
                 raise InputError("group", f"{path} holds several runs; pass group= one of: {', '.join(runs)}")
             if f.attrs.get("format") != FORMAT:
                 raise InputError(

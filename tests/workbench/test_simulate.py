@@ -210,6 +210,10 @@ def test_results_round_trip_hdf5_mat_csv(tmp_path):
     assert back.meta["versions"]["casadi"] == ca.__version__
     with pytest.raises(InputError, match="unknown result group"):
         Results.load(path, group="dynamic")
+    with pytest.raises(InputError, match="holds several runs; pass group= one of: ideal, other"):
+        Results.load(path)
+    single = res.save(tmp_path / "one.h5", group="ideal")  # as the CLI writes a one-case run
+    np.testing.assert_array_equal(Results.load(single)["body.speed"], res["body.speed"])
     m = scipy.io.loadmat(res.to_mat(tmp_path / "r.mat"))
     np.testing.assert_allclose(m["body_speed"].ravel(), res["body.speed"])
     csv = np.loadtxt(res.to_csv(tmp_path / "r.csv", ["body.speed"]), delimiter=",", skiprows=1)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import casadi as ca
 
 from workbench.block import Block, Equations, Parameter, Port, Symbols
@@ -72,3 +74,59 @@ class TorqueReference(Block):
 
     def equations(self, s: Symbols) -> Equations:
         return Equations(out={"torque": s.p["torque"] * ca.fmin(ca.fmax(s.t / s.p["rise_time"], 0.0), 1.0)})
+
+
+class Profile(Block):
+    """A scripted signal through points ``(t_i, y_i)``: linear between them or held from each (a signal).
+
+    ::
+
+        linear: y(t) = y_i + (y_{i+1} − y_i)(t − t_i)/(t_{i+1} − t_i)  on [t_i, t_{i+1}]
+        hold:   y(t) = y_i                                             on [t_i, t_{i+1})
+
+    Before ``t_0`` the first value holds, after the last point the last.
+    ``scale`` (symbolic) multiplies the whole profile, so a sweep over the
+    amplitude needs no rebuild. Output ``value`` in ``unit``.
+
+    Parameters
+    ----------
+    name : str
+    points : sequence of (t, y)
+        Times in s (strictly increasing), values in ``unit``.
+    unit : str
+        Unit of the values, e.g. ``"N m"``.
+    interpolation : str
+        ``"linear"`` or ``"hold"``.
+    """
+
+    def __init__(self, name: str, points, unit: str = "N m", *, interpolation: str = "linear"):
+        pts = [tuple(p) for p in points] if points is not None else []
+        if len(pts) < 1 or any(len(p) != 2 for p in pts):
+            raise InputError(f"{name}.points", f"expected a list of (t, value) pairs, got {points!r}")
+        t = [float(p[0]) for p in pts]
+        y = [float(p[1]) for p in pts]
+        if not all(math.isfinite(v) for v in t + y):
+            raise InputError(f"{name}.points", "times and values must be finite numbers")
+        if any(b <= a for a, b in zip(t, t[1:])):
+            raise InputError(f"{name}.points", f"times must be strictly increasing, got {t}")
+        if interpolation not in ("linear", "hold"):
+            raise InputError(f"{name}.interpolation", f"expected 'linear' or 'hold', got {interpolation!r}")
+        self.t, self.y, self.interpolation, self.unit = t, y, interpolation, unit
+        super().__init__(name, scale=1.0)
+
+    def parameters(self):
+        return [Parameter("scale", 1.0, "1", doc="factor on the whole profile")]
+
+    def outputs(self):
+        return [Port("value", self.unit, doc="the scripted signal")]
+
+    def equations(self, s: Symbols) -> Equations:
+        t, ts, ys = s.t, self.t, self.y
+        y = ys[0] + 0 * t
+        for i in range(1, len(ts)):
+            if self.interpolation == "hold":
+                y = y + (ys[i] - ys[i - 1]) * ca.if_else(t >= ts[i], 1.0, 0.0)
+            else:
+                slope = (ys[i] - ys[i - 1]) / (ts[i] - ts[i - 1])
+                y = y + slope * (ca.fmin(ca.fmax(t, ts[i - 1]), ts[i]) - ts[i - 1])
+        return Equations(out={"value": s.p["scale"] * y})

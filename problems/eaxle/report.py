@@ -239,7 +239,9 @@ def _readme(s: dict) -> str:
         "",
         "## Anti-jerk control",
         "",
-        "The motor torque request gets `−K (ω_motor / i − ω_wheels)`, a damper across the half-shafts "
+        "The motor torque request gets `−K (ω_motor / i − ω_wheels − (i / k) dT_request/dt)`: a damper across "
+        "the half-shafts, minus the twist rate a tip-in winds them up with on purpose (a feed-forward from the "
+        "request, k the half-shafts' stiffness at the cage), so the tip-in is not slowed "
         "(`workbench/control/anti_jerk.py`). K is tuned by the same NLP machinery as "
         "`workbench tune kinelectric-active-damping` (`linearize.modal_tuning.tune_mode_damping`: minimise K² "
         f"subject to a shuffle damping ratio ≥ {_fmt(aj.get('zeta_min'))} at the linearised operating points).",

@@ -1,4 +1,4 @@
-"""Command line: ``workbench list``, ``workbench run <problem>`` and registered commands.
+"""Command line: ``workbench list``, ``workbench run <problem>``, ``workbench check/run FILE.toml`` and registered commands.
 
 ``workbench run kinelectric-startup`` simulates each case of the problem (its
 gear models, layouts, ...; ``--case`` picks some) and writes into the output
@@ -10,6 +10,11 @@ folder (default ``reports/<problem>/``):
 
 ``--solver``, ``--rtol``, ``--atol`` and ``--step`` reach the problem's run;
 a setting its solver does not take is refused before anything runs.
+
+A path ending in ``.toml`` given to ``run`` is a spec file (``docs/spec.md``): it is
+validated first (every error ``file:line: item: message``, exit 2, nothing written), then
+run as a problem whose cases are the spec's, into ``--out`` (default
+``reports/<file stem>/``). ``workbench check FILE.toml`` only validates it.
 
 Every option and the output folder are checked before anything runs; files
 are written through :class:`~workbench.output_folder.OutputFolder` (staged,
@@ -34,7 +39,7 @@ from pathlib import Path
 from workbench import interrupts
 from workbench.errors import InputError, RunInterrupted, SolverError, WorkbenchError
 from workbench.output_folder import OutputFolder, deferred_signals, strict_json
-from workbench.problem import available_problems, load_problem
+from workbench.problem import Problem, available_problems, load_problem
 
 COMMAND_GROUP = "workbench.commands"
 """Entry-point group of further CLI commands (``register(subparsers)`` functions)."""
@@ -104,8 +109,41 @@ def solver_from_flags(problem, args):
         raise InputError(flag, str(e).split(": ", 1)[-1]) from None
 
 
+SPEC_SUFFIX = ".toml"
+"""A ``run`` argument ending in this is a spec file, not a problem name."""
+
+
+def spec_errors(err) -> int:
+    """Print a spec's errors, one ``file:line: item: message`` line each, and return the exit code 2."""
+    for line in err.lines:
+        print(line, file=sys.stderr)
+    return 2
+
+
+def cmd_check(args) -> int:
+    from workbench.spec import SpecError, load_spec
+
+    try:
+        problem = load_spec(args.file)
+    except SpecError as err:
+        return spec_errors(err)
+    print(problem.check_summary())
+    return 0
+
+
 def cmd_run(args) -> int:
-    problem = load_problem(args.problem)
+    problem: Problem
+    if args.problem.endswith(SPEC_SUFFIX):
+        from workbench.spec import SpecError, load_spec
+
+        try:
+            spec = load_spec(args.problem)  # validated whole before any folder is made or anything runs
+        except SpecError as err:
+            return spec_errors(err)
+        problem, default_out = spec, spec.default_out
+    else:
+        problem = load_problem(args.problem)
+        default_out = Path("reports") / problem.name
     cases = list(dict.fromkeys(args.case)) if args.case else list(problem.cases)
     for c in cases:
         if c not in problem.cases:
@@ -114,7 +152,9 @@ def cmd_run(args) -> int:
             )
     check_positive_flags(args, {"t_end": "--t-end", "fs": "--fs"})
     solver = solver_from_flags(problem, args)
-    with OutputFolder(args.out or Path("reports") / problem.name) as folder:
+    if hasattr(problem, "check_grid"):  # a spec checks --t-end/--fs against its control rate before the folder is made
+        problem.check_grid(args.t_end, args.fs)
+    with OutputFolder(args.out or default_out) as folder:
         runs = {}
         for c in cases:
             progress = None if args.quiet else progress_bar(f"{problem.name} [{c}]")
@@ -190,8 +230,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = ap.add_subparsers(dest="command", required=True)
     sub.add_parser("list", help="list the registered problems").set_defaults(func=cmd_list)
-    r = sub.add_parser("run", help="simulate a problem and write its results and report")
-    r.add_argument("problem", help="problem name (see `workbench list`)")
+    r = sub.add_parser("run", help="simulate a problem (or a spec file) and write its results and report")
+    r.add_argument("problem", help="problem name (see `workbench list`) or a spec file FILE.toml (docs/spec.md)")
     r.add_argument("--t-end", type=float, default=None, help="end time in s (default: the problem's)")
     r.add_argument("--fs", type=float, default=None, help="output sampling rate in Hz (default: the problem's)")
     r.add_argument(
@@ -202,7 +242,9 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="run this case only (repeat; for the kinelectric problems a gear model; default: all)",
     )
-    r.add_argument("--out", default=None, help="output folder (default: reports/<problem>/)")
+    r.add_argument(
+        "--out", default=None, help="output folder (default: reports/<problem>/ or reports/<spec file stem>/)"
+    )
     r.add_argument("--solver", default=None, help="backend (default: the problem's first; `workbench list` shows them)")
     r.add_argument("--rtol", type=float, default=None, help="relative tolerance (adaptive solvers)")
     r.add_argument("--atol", type=float, default=None, help="absolute tolerance on scaled states (adaptive solvers)")
@@ -215,6 +257,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=cmd_run)
+    c = sub.add_parser("check", help="validate a spec file without running it")
+    c.add_argument("file", help="spec file FILE.toml (docs/spec.md)")
+    c.set_defaults(func=cmd_check)
     # further commands (eigen, tune, ...) register under the entry-point group
     # "workbench.commands": a function register(subparsers) that adds its parser
     for ep in sorted(metadata.entry_points(group=COMMAND_GROUP), key=lambda e: e.name):

@@ -70,7 +70,10 @@ def test_run_with_machines_and_digital_control(tmp_path):
 @pytest.mark.parametrize(
     "argv, text",
     [
-        (["run", "no-such-problem"], "unknown problem 'no-such-problem'; valid problems are: eaxle-tip-in, kinelectric-startup"),
+        (
+            ["run", "no-such-problem"],
+            "unknown problem 'no-such-problem'; valid problems are: eaxle-tip-in, kinelectric-startup",
+        ),
         (
             ["run", "kinelectric-startup", "--fs", "20000", "--t-end", "0.01", "--quiet"],
             "whole multiple of the control rate",

@@ -82,6 +82,46 @@ _SYMBOLS: dict[str, tuple[int, ...]] = {
 _TOKEN = re.compile(r"\s*(\(|\)|/|\^-?\d+|[A-Za-z]+|1|-|²|³)")
 
 
+Factor = tuple[int, float, float, tuple[int, ...]]
+"""A unit as ``(exp10, num, den, dim)``: the factor ``10**exp10 · num / den`` on SI, and its dimension."""
+
+
+def _si_symbol(tok: str, unit: str) -> Factor:
+    if tok in _SYMBOLS:
+        return 0, 1.0, 1.0, _SYMBOLS[tok]
+    raise InputError("unit", f"unknown unit symbol '{tok}' in '{unit}'; known symbols are: {', '.join(_SYMBOLS)}")
+
+
+def parse_factors(unit: str, symbol=_si_symbol, pattern: re.Pattern = _TOKEN) -> Factor:
+    """Read a unit string with the grammar of this module; ``symbol(tok, unit)`` gives each symbol's :data:`Factor`.
+
+    The grammar is shared: :func:`dimension` reads SI symbols only, the spec files'
+    quantities (:mod:`workbench.spec.quantities`) add prefixes and non-SI units through
+    their own ``symbol`` and token ``pattern``.
+
+    Raises
+    ------
+    InputError
+        ``unit`` for a malformed string (and whatever ``symbol`` raises for an unknown one).
+    """
+    text = unit.strip()
+    tokens, pos = [], 0
+    while pos < len(text):
+        m = pattern.match(text, pos)
+        if not m:
+            raise InputError(
+                "unit", f"cannot read unit '{unit}' at '{text[pos:]}'; write SI symbols with spaces, / and ^n"
+            )
+        tokens.append(m.group(1))
+        pos = m.end()
+        while pos < len(text) and text[pos] == " ":
+            pos += 1
+    value, rest = _product(tokens, 0, unit, symbol)
+    if rest != len(tokens):
+        raise InputError("unit", f"cannot read unit '{unit}': unexpected '{tokens[rest]}'")
+    return value
+
+
 @cache
 def dimension(unit: str) -> tuple[int, ...]:
     """Exponents of (kg, m, s, A, K, rad) of a unit string.
@@ -94,26 +134,12 @@ def dimension(unit: str) -> tuple[int, ...]:
     """
     if not isinstance(unit, str) or not unit.strip():
         raise InputError("unit", f"expected a unit string such as 'N m' or '1', got {unit!r}")
-    tokens, pos, text = [], 0, unit.strip()
-    while pos < len(text):
-        m = _TOKEN.match(text, pos)
-        if not m:
-            raise InputError(
-                "unit", f"cannot read unit '{unit}' at '{text[pos:]}'; write SI symbols with spaces, / and ^n"
-            )
-        tokens.append(m.group(1))
-        pos = m.end()
-        while pos < len(text) and text[pos] == " ":
-            pos += 1
-    value, rest = _product(tokens, 0, unit)
-    if rest != len(tokens):
-        raise InputError("unit", f"cannot read unit '{unit}': unexpected '{tokens[rest]}'")
-    return value
+    return parse_factors(unit)[3]
 
 
-def _product(tokens, i, unit):
+def _product(tokens, i, unit, symbol) -> tuple[Factor, int]:
     """A product of factors, optionally followed by ``/`` and a denominator product."""
-    total = [0] * len(BASE)
+    e, num, den, dim = 0, 1.0, 1.0, [0] * len(BASE)
     sign, start = 1, i
     while i < len(tokens) and tokens[i] != ")":
         tok = tokens[i]
@@ -126,28 +152,33 @@ def _product(tokens, i, unit):
             sign, i = -1, i + 1
             continue
         if tok == "(":
-            inner, i = _product(tokens, i + 1, unit)
+            inner, i = _product(tokens, i + 1, unit, symbol)
             if i >= len(tokens) or tokens[i] != ")":
                 raise InputError("unit", f"unit '{unit}' has an unclosed '('")
             i += 1
-        elif tok in _SYMBOLS:
-            inner, i = _SYMBOLS[tok], i + 1
         elif tok in DIMENSIONLESS:
             raise InputError(
                 "unit",
                 f"cannot read unit '{unit}': '{tok}' means dimensionless only alone or as '1/...'; "
                 "write negative powers as ^-n, e.g. 's^-1'",
             )
+        elif tok.startswith("^") or tok in ("²", "³"):
+            raise InputError("unit", f"cannot read unit '{unit}': unexpected '{tok}'")
         else:
-            raise InputError(
-                "unit", f"unknown unit symbol '{tok}' in '{unit}'; known symbols are: {', '.join(_SYMBOLS)}"
-            )
+            inner, i = symbol(tok, unit), i + 1
         power = 1
-        if i < len(tokens) and (tokens[i].startswith("^") or tokens[i] in "²³"):
+        if i < len(tokens) and (tokens[i].startswith("^") or tokens[i] in ("²", "³")):
             power = {"²": 2, "³": 3}.get(tokens[i]) or int(tokens[i][1:])
             i += 1
-        total = [a + sign * power * b for a, b in zip(total, inner)]
-    return tuple(total), i
+        pe, pn, pd, pdim = inner
+        p = sign * power
+        e += pe * p
+        if p > 0:
+            num, den = num * pn**p, den * pd**p
+        else:
+            num, den = num * pd ** (-p), den * pn ** (-p)
+        dim = [a + p * b for a, b in zip(dim, pdim)]
+    return (e, num, den, tuple(dim)), i
 
 
 def same_dimension(a: str, b: str) -> bool:

@@ -25,7 +25,7 @@ from decimal import Decimal, InvalidOperation
 from functools import cache
 
 from workbench.errors import InputError
-from workbench.units import BASE, DEG_TO_RAD, RPM_TO_RAD_S, dimension
+from workbench.units import BASE, DEG_TO_RAD, RPM_TO_RAD_S, Factor, dimension, parse_factors
 
 SI_SYMBOLS = ("kg", "m", "s", "A", "K", "rad", "Hz", "N", "J", "W", "Pa", "C", "V", "Ohm", "F", "H", "Wb", "T")
 """Symbols :func:`workbench.units.dimension` knows (factor 1)."""
@@ -96,7 +96,7 @@ class Unit:
         return 10.0**self.exp10 * self.num / self.den
 
 
-def _symbol(tok: str, unit: str) -> tuple[int, float, float, tuple[int, ...]]:
+def _symbol(tok: str, unit: str) -> Factor:
     if tok in SI_SYMBOLS:
         return 0, 1.0, 1.0, dimension(tok)
     if tok in OTHER_UNITS:
@@ -115,7 +115,7 @@ def _symbol(tok: str, unit: str) -> tuple[int, float, float, tuple[int, ...]]:
 
 @cache
 def parse_unit(unit: str) -> Unit:
-    """The :class:`Unit` of a unit string (``"kN m/rad"``, ``"rpm"``, ``"1"``).
+    """The :class:`Unit` of a unit string (``"kN m/rad"``, ``"rpm"``, ``"1"``), read by :func:`workbench.units.parse_factors`.
 
     Raises
     ------
@@ -125,58 +125,7 @@ def parse_unit(unit: str) -> Unit:
     text = unit.strip()
     if not text:
         raise InputError("unit", "empty unit")
-    tokens, pos = [], 0
-    while pos < len(text):
-        m = _TOKEN.match(text, pos)
-        if not m:
-            raise InputError(
-                "unit", f"cannot read unit '{unit}' at '{text[pos:]}'; write symbols with spaces, / and ^n"
-            )
-        tokens.append(m.group(1))
-        pos = m.end()
-        while pos < len(text) and text[pos] == " ":
-            pos += 1
-    (e, num, den, dim), rest = _product(tokens, 0, unit)
-    if rest != len(tokens):
-        raise InputError("unit", f"cannot read unit '{unit}': unexpected '{tokens[rest]}'")
-    return Unit(text, e, num, den, dim)
-
-
-def _product(tokens, i, unit):
-    e, num, den, dim = 0, 1.0, 1.0, [0] * len(BASE)
-    sign, start = 1, i
-    while i < len(tokens) and tokens[i] != ")":
-        tok = tokens[i]
-        if tok in ("1", "-") and i == start and (i + 1 == len(tokens) or tokens[i + 1] in ("/", ")")):
-            i += 1
-            continue
-        if tok == "/":
-            if sign < 0:
-                raise InputError("unit", f"unit '{unit}' has two '/'; parenthesise the denominator, e.g. 'V/(A s)'")
-            sign, i = -1, i + 1
-            continue
-        if tok == "(":
-            inner, i = _product(tokens, i + 1, unit)
-            if i >= len(tokens) or tokens[i] != ")":
-                raise InputError("unit", f"unit '{unit}' has an unclosed '('")
-            i += 1
-        elif tok in ("1", "-") or tok.startswith("^") or tok in "²³":
-            raise InputError("unit", f"cannot read unit '{unit}': unexpected '{tok}'")
-        else:
-            inner, i = _symbol(tok, unit), i + 1
-        power = 1
-        if i < len(tokens) and (tokens[i].startswith("^") or tokens[i] in ("²", "³")):
-            power = {"²": 2, "³": 3}.get(tokens[i]) or int(tokens[i][1:])
-            i += 1
-        pe, pn, pd, pdim = inner
-        p = sign * power
-        e += pe * p
-        if p > 0:
-            num, den = num * pn**p, den * pd**p
-        else:
-            num, den = num * pd ** (-p), den * pn ** (-p)
-        dim = [a + p * b for a, b in zip(dim, pdim)]
-    return (e, num, den, tuple(dim)), i
+    return Unit(text, *parse_factors(text, _symbol, _TOKEN))
 
 
 def dimension_text(dim: tuple[int, ...]) -> str:

@@ -31,6 +31,15 @@ import numpy as np
 from workbench.block import Block, Equations, Flange, Parameter, Port, Symbols
 from workbench.checks import is_positive, is_real
 from workbench.errors import InputError
+from workbench.maps.axes import check_axis, check_values, piecewise_linear
+
+
+def loss_outputs() -> list[Port]:
+    """The outputs of every loss block: its torque and the power it dissipates."""
+    return [
+        Port("torque", "N m", doc="loss torque against the rotation"),
+        Port("power_loss", "W", doc="dissipated (>= 0)"),
+    ]
 
 
 def _smooth_sign(w, w_eps):
@@ -72,11 +81,10 @@ class Drag(Block):
             raise InputError(f"{name}.w_eps", f"smoothing speed must be > 0 rad/s, got {w_eps!r}")
         self.table = None
         if table is not None:
-            w, T = (np.asarray(a, dtype=float) for a in table)
-            if w.ndim != 1 or w.shape != T.shape or w.size < 2:
-                raise InputError(f"{name}.table", "expected two equal-length lists of at least 2 numbers")
-            if not (np.all(np.isfinite(w)) and np.all(np.isfinite(T)) and w[0] >= 0 and np.all(np.diff(w) > 0)):
-                raise InputError(f"{name}.table", "speeds must be finite, >= 0 rad/s and strictly increasing")
+            w = check_axis(f"{name}.table", table[0])
+            T = check_values(f"{name}.table", table[1], w.shape)
+            if w[0] < 0:
+                raise InputError(f"{name}.table", f"speeds must be >= 0 rad/s, got {w[0]!r}")
             if np.any(T < 0):
                 raise InputError(f"{name}.table", "loss torques must be >= 0 N m")
             self.table = (w, T)
@@ -94,10 +102,7 @@ class Drag(Block):
         ]
 
     def outputs(self):
-        return [
-            Port("torque", "N m", doc="loss torque against the rotation"),
-            Port("power_loss", "W", doc="dissipated"),
-        ]
+        return loss_outputs()
 
     def equations(self, s: Symbols) -> Equations:
         p, w = s.p, s.flange("flange").speed
@@ -106,12 +111,8 @@ class Drag(Block):
             T = p["T_c"] * sgn + p["c_v"] * w + p["c_q"] * w * ca.fabs(w)
         else:
             speeds, torques = self.table
-            a = ca.fmin(ca.fmax(ca.fabs(w), speeds[0]), speeds[-1])
-            slopes = np.diff(torques) / np.diff(speeds)
-            T_abs = torques[0] + slopes[0] * (a - speeds[0])
-            for i in range(1, len(slopes)):
-                T_abs = T_abs + (slopes[i] - slopes[i - 1]) * ca.fmax(a - speeds[i], 0.0)
-            T = sgn * T_abs
+            held = ca.fmin(ca.fmax(ca.fabs(w), speeds[0]), speeds[-1])  # the end values hold
+            T = sgn * piecewise_linear(held, speeds, torques)
         return Equations(torque={"flange": T}, out={"torque": T, "power_loss": T * w})
 
 
@@ -147,10 +148,7 @@ class LoadLoss(Block):
         return [Port("load", "N m", doc="torque the stage transmits")]
 
     def outputs(self):
-        return [
-            Port("torque", "N m", doc="loss torque against the rotation"),
-            Port("power_loss", "W", doc="dissipated"),
-        ]
+        return loss_outputs()
 
     def equations(self, s: Symbols) -> Equations:
         p, w = s.p, s.flange("flange").speed

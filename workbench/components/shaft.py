@@ -35,6 +35,7 @@ import numpy as np
 from workbench.block import Block, Elastic, Equations, Flange, Parameter, Port, Symbols, Variable
 from workbench.checks import is_positive, is_real
 from workbench.errors import InputError
+from workbench.maps.axes import check_axis, check_values, piecewise_linear
 
 
 class TorqueTwistTable:
@@ -51,18 +52,10 @@ class TorqueTwistTable:
     """
 
     def __init__(self, field: str, twist: Sequence[float], torque: Sequence[float]):
-        x = np.asarray(twist, dtype=float)
-        y = np.asarray(torque, dtype=float)
-        if x.ndim != 1 or x.shape != y.shape or x.size < 2:
-            raise InputError(
-                field, f"expected two equal-length lists of at least 2 numbers, got {x.shape} and {y.shape}"
-            )
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
-            raise InputError(field, "twist and torque must be finite numbers")
-        if not (np.all(np.diff(x) > 0) and np.all(np.diff(y) > 0)):
-            raise InputError(
-                field, "twist and torque must both be strictly increasing (a stiffening or softening spring)"
-            )
+        x = check_axis(field, twist)
+        y = check_values(field, torque, x.shape)
+        if np.any(np.diff(y) <= 0):
+            raise InputError(field, "torque must be strictly increasing with twist (a stiffening or softening spring)")
         zero = np.flatnonzero(x == 0.0)
         if zero.size != 1 or y[zero[0]] != 0.0:
             raise InputError(field, "the characteristic must pass through the origin: a point (0 rad, 0 N m)")
@@ -93,14 +86,7 @@ class TorqueTwistTable:
                 u = ca.fmin(u, hi)
             u0 = min(max(0.0, lo), hi)
             V = V + y0 * (u - x0) + 0.5 * slope * (u - x0) ** 2 - (y0 * (u0 - x0) + 0.5 * slope * (u0 - x0) ** 2)
-        return self._torque_expr(delta), V, self._slope_expr(delta)
-
-    def _torque_expr(self, delta):
-        x, y, s = self.twist, self.torque, self.slopes
-        T = y[0] + s[0] * (delta - x[0])
-        for i in range(1, len(s)):
-            T = T + (s[i] - s[i - 1]) * ca.fmax(delta - x[i], 0.0)
-        return T
+        return piecewise_linear(delta, self.twist, self.torque), V, self._slope_expr(delta)
 
     def _slope_expr(self, delta):
         x, s = self.twist, self.slopes

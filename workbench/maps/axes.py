@@ -7,6 +7,7 @@ so that bad data always fails the same way, naming the field.
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 
 from workbench.errors import InputError
@@ -87,3 +88,17 @@ def lookup_modes(*axes) -> list[str]:
         d = np.diff(a)
         modes.append("exact" if d.size and np.allclose(d, d[0], rtol=1e-9, atol=0.0) else "binary")
     return modes
+
+
+def piecewise_linear(x, xs: np.ndarray, ys: np.ndarray):
+    """The line through ``(xs, ys)`` at ``x`` (CasADi), extended beyond the ends with the end slopes.
+
+    Written as a sum of ramps, ``y_0 + s_0 (x − x_0) + Σ_i (s_i − s_{i−1}) max(x − x_i, 0)``:
+    exact at the points, no lookup, and it generates plain C. Clamp ``x`` first to hold the
+    end values instead. ``xs`` strictly increasing (:func:`check_axis`), ``ys`` of its length.
+    """
+    slopes = np.diff(ys) / np.diff(xs)
+    y = ys[0] + slopes[0] * (x - xs[0])
+    for i in range(1, len(slopes)):
+        y = y + (slopes[i] - slopes[i - 1]) * ca.fmax(x - xs[i], 0.0)
+    return y

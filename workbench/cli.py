@@ -38,7 +38,7 @@ from pathlib import Path
 
 from workbench import interrupts
 from workbench.errors import InputError, RunInterrupted, SolverError, WorkbenchError
-from workbench.output_folder import OutputFolder, deferred_signals, strict_json
+from workbench.output_folder import OutputFolder, strict_json
 from workbench.problem import Problem, available_problems, load_problem
 
 COMMAND_GROUP = "workbench.commands"
@@ -174,7 +174,7 @@ def cmd_run(args) -> int:
             except InputError as err:
                 raise InputError(RUN_FLAGS.get(err.field, err.field), err.message) from None
         summary = problem.summary(runs)
-        with deferred_signals(), writing(folder, runs):  # the new set is written whole, or not at all
+        with interrupts.deferred_signals(), writing(folder, runs):  # the new set is written whole, or not at all
             h5 = folder.staging / "results.h5"
             for c, res in runs.items():
                 res.save(h5, group=c.replace("/", "|"))
@@ -214,7 +214,7 @@ def writing(folder: OutputFolder, runs: dict | None = None) -> Iterator[None]:
 def save_partial(folder: OutputFolder, name: str, runs: dict, case: str, partial) -> Path:
     """Write the finished runs and the stopped one's partial result to ``name`` in the folder (nothing else
     there changes); returns the file."""
-    with deferred_signals(), writing(folder, runs | {case: partial}):
+    with interrupts.deferred_signals(), writing(folder, runs | {case: partial}):
         path = folder.staging / name
         for c, res in runs.items():
             res.save(path, group=c.replace("/", "|"))

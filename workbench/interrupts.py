@@ -6,10 +6,15 @@ raised inside a compiled call cannot be handled at all. So while a run goes,
 SIGINT (and, under the CLI, SIGTERM) only *request* a stop; the run front
 checks the request after every chunk and stops there with the partial result
 (:class:`~workbench.errors.RunInterrupted`). A second signal stops at once.
+
+:func:`deferred_signals` holds SIGINT and SIGTERM back while files are being
+written and acts on them afterwards (an interrupt inside h5py's writer could
+otherwise be swallowed, or leave a half-written file).
 """
 
 from __future__ import annotations
 
+import os
 import signal
 import threading
 from collections.abc import Iterator
@@ -68,3 +73,23 @@ def soft_interrupts(signals=(signal.SIGINT,)) -> Iterator[None]:
             signal.signal(s, handler)
         if outermost:
             _requested.clear()
+
+
+@contextmanager
+def deferred_signals(signals=(signal.SIGINT, signal.SIGTERM)) -> Iterator[None]:
+    """Hold the signals back inside the block; re-deliver the first one received when it ends."""
+    received: list[int] = []
+    previous = {s: signal.getsignal(s) for s in signals}
+
+    def hold(signum, frame):
+        received.append(signum)
+
+    for s in signals:
+        signal.signal(s, hold)
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        if received:
+            os.kill(os.getpid(), received[0])

@@ -10,9 +10,7 @@
   with ``os.replace`` by :meth:`OutputFolder.commit`, so the earlier results,
   summary and report stay complete until the new set is; a command that fails
   or is interrupted leaves no staging folder behind;
-* :func:`deferred_signals` holds SIGINT and SIGTERM back while files are being
-  written and acts on them afterwards (an interrupt inside h5py's writer could
-  otherwise be swallowed, or leave a half-written file).
+* the writing itself goes inside :func:`workbench.interrupts.deferred_signals`.
 
 :func:`strict_json` writes summaries as strict JSON: a NaN or infinite number
 becomes ``null`` and is listed under ``"undefined"`` with the reason.
@@ -25,10 +23,7 @@ import json
 import math
 import os
 import shutil
-import signal
 import tempfile
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 
 from workbench.errors import InputError
@@ -88,26 +83,6 @@ class OutputFolder:
             fcntl.flock(self._lock_fd, fcntl.LOCK_UN)
             os.close(self._lock_fd)
             self._lock_fd = None
-
-
-@contextmanager
-def deferred_signals(signals=(signal.SIGINT, signal.SIGTERM)) -> Iterator[None]:
-    """Hold the signals back inside the block; re-deliver the first one received when it ends."""
-    received: list[int] = []
-    previous = {s: signal.getsignal(s) for s in signals}
-
-    def hold(signum, frame):
-        received.append(signum)
-
-    for s in signals:
-        signal.signal(s, hold)
-    try:
-        yield
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
-        if received:
-            os.kill(os.getpid(), received[0])
 
 
 def strict_json(data: dict) -> str:

@@ -33,7 +33,8 @@ from problems.kinelectric.eigen_report import point_record, write_report
 from problems.kinelectric.parameters import KinelectricDrive
 from problems.kinelectric.startup import StartupProblem
 from workbench.errors import InputError
-from workbench.output_folder import OutputFolder, deferred_signals
+from workbench.interrupts import deferred_signals
+from workbench.output_folder import OutputFolder
 
 REPORT_DIR = Path("reports") / "kinelectric-eigen"
 KEYINGS = ("both", "im-torque", "own-load")

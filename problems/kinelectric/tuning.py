@@ -48,7 +48,8 @@ from workbench.checks import is_real
 from workbench.control.active_damping import ActiveDamping
 from workbench.control.delay import PadeDelay
 from workbench.errors import InputError
-from workbench.output_folder import OutputFolder, deferred_signals, strict_json
+from workbench.interrupts import deferred_signals
+from workbench.output_folder import OutputFolder, strict_json
 from workbench.solvers import simulate
 from workbench.solvers.sampled import hold_blocks
 from workbench.system import System

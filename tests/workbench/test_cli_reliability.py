@@ -162,7 +162,7 @@ def test_an_interrupted_run_exits_cleanly_and_keeps_what_it_computed(tmp_path, s
 
 
 def test_signals_are_held_back_while_files_are_written():
-    from workbench.output_folder import deferred_signals
+    from workbench.interrupts import deferred_signals
 
     done = []
     with pytest.raises(KeyboardInterrupt):

@@ -289,10 +289,10 @@ class EaxleTipIn:
         K = ca.MX.sym("K")
         models, targets, before = [], [], []
         for case, t in points:
-            sys_, op = self.operating_point(case, t)
-            op = op.with_values({"anti_jerk.K": 0.0})
-            lm, correction = self.linear_model(case, t, K=0.0)
-            m = symbolic_linear_model(sys_, op, {"anti_jerk.K": K}, stiffness="mesh-average")
+            lm, correction = self.linear_model(case, t, K=0.0)  # lm.op: the operating point, K = 0
+            m = symbolic_linear_model(
+                self.system(case, digital=False), lm.op, {"anti_jerk.K": K}, stiffness="mesh-average"
+            )
             fA = ca.Function("A", [K], [m.A + ca.DM(correction)])
             models.append(lambda th, fA=fA: fA(th["anti_jerk.K"]))
             mode = pick_shuffle(lm.modes())

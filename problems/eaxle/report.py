@@ -54,12 +54,19 @@ def summarise(problem, runs: dict) -> dict:
         out["shuffle_fit_rms_mps2"] = fit["fit_rms"]
         out["shuffle_frequency_deviation_rel"] = fit["frequency_Hz"] / lin.damped_frequency_Hz - 1
         t = res.t
-        steady = (t >= T_OUT - 0.2) & (t < T_OUT)
-        left, right = (-float(np.mean(res[f"shaft_{s}.torque"][steady])) for s in ("left", "right"))
-        out["torque_split_left_right"] = [left / (left + right), right / (left + right)]
-        out["wheel_torque_Nm_steady"] = left + right
-        out["vehicle_accel_mps2_steady"] = float(np.mean(res["vehicle.accel"][steady]))
-        out["tip_in_rise_time_s"] = rise_time(res)
+        out["shuffle_fit_window_s"] = [FIT_WINDOW[0], min(FIT_WINDOW[1], float(t[-1]))]
+        steady_keys = ("torque_split_left_right", "wheel_torque_Nm_steady", "vehicle_accel_mps2_steady")
+        if t[-1] < T_OUT - 1e-9:
+            for k in (*steady_keys, "tip_in_rise_time_s"):
+                out[k] = None
+                undefined[k] = f"the run ends at {t[-1]:g} s, before the steady window {T_OUT - 0.2:g} to {T_OUT:g} s"
+        else:
+            steady = (t >= T_OUT - 0.2) & (t < T_OUT)
+            left, right = (-float(np.mean(res[f"shaft_{s}.torque"][steady])) for s in ("left", "right"))
+            out["torque_split_left_right"] = [left / (left + right), right / (left + right)]
+            out["wheel_torque_Nm_steady"] = left + right
+            out["vehicle_accel_mps2_steady"] = float(np.mean(res["vehicle.accel"][steady]))
+            out["tip_in_rise_time_s"] = rise_time(res)
     else:
         for k in ("shuffle_frequency_Hz", "torque_split_left_right"):
             out[k] = None
@@ -77,7 +84,11 @@ def summarise(problem, runs: dict) -> dict:
     balances = {case: energy_balance(res) for case, res in runs.items()}
     out["energy"] = balances
     out["energy_balance_rel"] = max(b["relative"] for b in balances.values()) if balances else None
-    if "tip-in" in runs and "tip-in-anti-jerk" in runs:
+    if (
+        "tip-in" in runs
+        and "tip-in-anti-jerk" in runs
+        and min(runs[c].t[-1] for c in ("tip-in", "tip-in-anti-jerk")) >= T_OUT - 1e-9
+    ):
         gain = problem.anti_jerk_gain()
         before, after = runs["tip-in"], runs["tip-in-anti-jerk"]
         settled = (T_TIP + RISE, T_OUT)
@@ -109,7 +120,7 @@ def summarise(problem, runs: dict) -> dict:
         }
     else:
         out["anti_jerk"] = None
-        undefined["anti_jerk"] = "needs the tip-in and tip-in-anti-jerk cases"
+        undefined["anti_jerk"] = f"needs the tip-in and tip-in-anti-jerk cases run to t = {T_OUT:g} s at least"
     if undefined:
         out["undefined"] = undefined
     return out

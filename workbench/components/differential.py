@@ -19,6 +19,7 @@ level with Baumgarte stabilisation (index 1).
 from __future__ import annotations
 
 from workbench.block import Block, Equations, Flange, Port, Symbols, Variable
+from workbench.components.constraints import speed_constraints
 
 
 class Differential(Block):
@@ -58,13 +59,16 @@ class Differential(Block):
         ]
 
     def equations(self, s: Symbols) -> Equations:
-        c, left, right = s.flange("cage"), s.flange("left"), s.flange("right")
-        T = s.z["torque"]
-        speed_c = left.speed + right.speed - 2 * c.speed
-        accel_c = left.accel + right.accel - 2 * c.accel
-        on = {"cage": -2 * T, "left": T, "right": T}
+        row = ("torque", "willis", {"left": 1.0, "right": 1.0, "cage": -2.0})
+        on, alg = speed_constraints(s, [row], self._kappa, ("cage", "left", "right"))
+        residual = s.flange("left").speed + s.flange("right").speed - 2 * s.flange("cage").speed
         return Equations(
-            alg={"willis": accel_c + self._kappa * speed_c},
-            torque={k: -v for k, v in on.items()},
-            out={"left_torque": T, "right_torque": T, "cage_torque": -2 * T, "willis_residual": speed_c},
+            alg=alg,
+            torque={f: -t for f, t in on.items()},
+            out={
+                "left_torque": on["left"],
+                "right_torque": on["right"],
+                "cage_torque": on["cage"],
+                "willis_residual": residual,
+            },
         )

@@ -33,6 +33,7 @@ import math
 from workbench.block import Block, Equations, Flange, Port, Symbols, Variable
 from workbench.checks import is_positive
 from workbench.components import gear_geometry
+from workbench.components.constraints import speed_constraints
 from workbench.components.mechanics import Fixed
 from workbench.components.mesh import GearMesh
 from workbench.composite import Composite
@@ -109,15 +110,13 @@ class IdealGearPair(Block):
         ]
 
     def equations(self, s: Symbols) -> Equations:
-        g1, g2 = s.flange("gear1"), s.flange("gear2")
-        F = s.z["force"]
-        speed_c = self.r1 * g1.speed + self.r2 * g2.speed
-        accel_c = self.r1 * g1.accel + self.r2 * g2.accel
-        on1, on2 = self.r1 * F, self.r2 * F
+        row = ("force", "rolling", {"gear1": self.r1, "gear2": self.r2})
+        on, alg = speed_constraints(s, [row], self._kappa, ("gear1", "gear2"))
+        w1, w2 = s.flange("gear1").speed, s.flange("gear2").speed
         return Equations(
-            alg={"rolling": accel_c + self._kappa * speed_c},
-            torque={"gear1": -on1, "gear2": -on2},
-            out={"gear1_torque": on1, "gear2_torque": on2, "ratio_residual": g2.speed - self.ratio * g1.speed},
+            alg=alg,
+            torque={f: -t for f, t in on.items()},
+            out={"gear1_torque": on["gear1"], "gear2_torque": on["gear2"], "ratio_residual": w2 - self.ratio * w1},
         )
 
 

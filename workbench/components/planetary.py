@@ -26,6 +26,7 @@ import casadi as ca
 
 from workbench.block import Block, Body, Equations, Flange, Parameter, Port, Symbols, Variable
 from workbench.checks import is_positive
+from workbench.components.constraints import Row, speed_constraints
 from workbench.components.gear_geometry import check_planetary_teeth
 from workbench.composite import Composite
 from workbench.errors import InputError
@@ -156,26 +157,18 @@ class IdealPlanetaryGear(Block):
             Port("willis_residual", "rad/s", doc="(ω_s − ω_c) − i0 (ω_r − ω_c); zero for an exact solution"),
         ]
 
-    def _rows(self) -> list[tuple[str, dict[str, float]]]:
-        """The constraint rows: (multiplier name, {role: coefficient of ω_role})."""
+    def _rows(self) -> list[Row]:
+        """The constraint rows: (multiplier, residual, {role: coefficient of ω_role})."""
         rs, rp, rr = self.r_sun, self.r_planet, self.r_ring
-        rows = [(f"lambda_{p}", {"sun": rs, p: rp, "carrier": -(rs + rp)}) for p in self.planets]
-        rows.append(("lambda_ring", {"sun": rs, "ring": rr, "carrier": -(rs + rr)}))
+        rows: list[Row] = [
+            (f"lambda_{p}", f"rolling_{p}", {"sun": rs, p: rp, "carrier": -(rs + rp)}) for p in self.planets
+        ]
+        rows.append(("lambda_ring", "rolling_ring", {"sun": rs, "ring": rr, "carrier": -(rs + rr)}))
         return rows
 
     def equations(self, s: Symbols) -> Equations:
-        fl = {r: s.flange(r) for r in self.roles}
-        w = {r: f.speed for r, f in fl.items()}
-        a = {r: f.accel for r, f in fl.items()}
-        torque = {r: 0 for r in self.roles}
-        alg: dict[str, ca.MX] = {}
-        for lam_name, row in self._rows():
-            lam = s.z[lam_name]
-            for role, g in row.items():
-                torque[role] = torque[role] + g * lam
-            speed_c = sum(g * w[r] for r, g in row.items())
-            accel_c = sum(g * a[r] for r, g in row.items())
-            alg[lam_name.replace("lambda_", "rolling_")] = ca.MX(accel_c + self._kappa * speed_c)
+        w = {r: s.flange(r).speed for r in self.roles}
+        torque, alg = speed_constraints(s, self._rows(), self._kappa, self.roles)
         i0 = stationary_ratio(self.z_sun, self.z_ring)
         out = {f"{r}_torque": torque[r] + 0 * s.t for r in self.roles}
         out["willis_residual"] = (w["sun"] - w["carrier"]) - i0 * (w["ring"] - w["carrier"])

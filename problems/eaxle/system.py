@@ -46,7 +46,7 @@ def pmsm_maps(params: EaxleParams):
     return synthetic_pmsm_maps(params.pmsm)
 
 
-def stage_geometry(params: EaxleParams, stage: int) -> gear_geometry.GearPair:
+def stage_geometry(params: EaxleParams, stage: int) -> gear_geometry.GearGeometry:
     """Geometry of stage 1 or 2 (external helical pair)."""
     z1, z2 = params.z_stage1 if stage == 1 else params.z_stage2
     m_n, beta, b = (
@@ -54,7 +54,7 @@ def stage_geometry(params: EaxleParams, stage: int) -> gear_geometry.GearPair:
         if stage == 1
         else (params.m_n_stage2, params.beta_stage2, params.b_stage2)
     )
-    return gear_geometry.GearPair(z1=z1, z2=z2, m_n=m_n, alpha_n=params.alpha_n, beta=beta, b=b)
+    return gear_geometry.GearGeometry(z1=z1, z2=z2, m_n=m_n, alpha_n=params.alpha_n, beta=beta, b=b)
 
 
 def build_eaxle_system(params: EaxleParams, request_points, *, digital: bool = True, anti_jerk: bool = False) -> System:

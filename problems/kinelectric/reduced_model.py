@@ -75,7 +75,7 @@ class CarrierHeldRotationalModel:
 
     @classmethod
     def from_pairs(cls, pair_sp, pair_rp, n_planets: int, J_sun: float, J_ring: float, J_planet: float):
-        """From the workbench's :class:`~workbench.components.gear_geometry.GearPair` objects."""
+        """From the workbench's :class:`~workbench.components.gear_geometry.GearGeometry` objects."""
         return cls(
             J_sun,
             J_ring,

@@ -29,7 +29,7 @@ import math
 
 import numpy as np
 
-from workbench.components.gear_geometry import GearPair, planetary_pairs
+from workbench.components.gear_geometry import GearGeometry, planetary_pairs
 from workbench.errors import InputError
 from workbench.maps.mesh_stiffness import (
     ISO_LOAD_EXPONENT,
@@ -89,7 +89,7 @@ def key_gain(keying: str, pair_sp, pair_rp, n_planets: int) -> tuple[str, float]
     return signal, 1.0 / (n_planets * r_b * math.cos(pair_sp.beta_b))
 
 
-def gear_pairs(drive) -> tuple[GearPair, GearPair]:
+def gear_pairs(drive) -> tuple[GearGeometry, GearGeometry]:
     """Sun–planet and planet–ring geometry of the KinelectricDrive (assumed module, angles, width)."""
     return planetary_pairs(
         drive.z_sun, drive.z_planet, drive.z_ring, drive.m_n, drive.alpha_n, drive.beta, drive.face_width

@@ -8,7 +8,7 @@ from scipy.integrate import quad
 
 from workbench import InputError, System, simulate
 from workbench.components.differential import Differential
-from workbench.components.gear_geometry import GearPair as Geometry
+from workbench.components.gear_geometry import GearGeometry as Geometry
 from workbench.components.gear_pair import GearPair, IdealGearPair
 from workbench.components.losses import Drag, LoadLoss
 from workbench.components.mechanics import Damper, Fixed, Inertia, TorqueRamp
@@ -156,7 +156,7 @@ def test_gear_pairs_refuse_bad_geometry():
         IdealGearPair("gp", 4, 50)
     with pytest.raises(InputError, match="external"):
         GearPair("gp", Geometry(z1=20, z2=80, m_n=2e-3, alpha_n=0.35, beta=0.0, b=0.02, internal=True))
-    with pytest.raises(InputError, match="gear_geometry.GearPair"):
+    with pytest.raises(InputError, match="gear_geometry.GearGeometry"):
         GearPair("gp", "20/50")
 
 

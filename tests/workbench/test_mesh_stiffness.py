@@ -29,7 +29,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from workbench.components.gear_geometry import GearPair, planetary_pairs
+from workbench.components.gear_geometry import GearGeometry, planetary_pairs
 from workbench.errors import InputError
 from workbench.maps import mesh_stiffness as ms
 from workbench.maps.mesh_stiffness import MeshStiffnessTable, generate_mesh_stiffness
@@ -43,15 +43,15 @@ ISO_UNIT = ms.N_PER_MM_UM  # 1 N/(mm µm) in N/m²
 def kisssoft_planetary():
     """Sun–planet and planet–ring pairs of KISSsoft report stage_01.rtf (see module docstring)."""
     k = -10.861 / 45.0
-    sun_planet = GearPair(19, 17, 45 * MM, 20 * DEG, 0.0, 491 * MM, x1=0.6170, x2=0.8021, k1=k, k2=k)
-    planet_ring = GearPair(17, 56, 45 * MM, 20 * DEG, 0.0, 491 * MM, x1=0.8021, x2=-0.5013, k1=k, internal=True)
+    sun_planet = GearGeometry(19, 17, 45 * MM, 20 * DEG, 0.0, 491 * MM, x1=0.6170, x2=0.8021, k1=k, k2=k)
+    planet_ring = GearGeometry(17, 56, 45 * MM, 20 * DEG, 0.0, 491 * MM, x1=0.8021, x2=-0.5013, k1=k, internal=True)
     return sun_planet, planet_ring
 
 
 def kisssoft_helical():
     """Helical pair of KISSsoft report stage_03.rtf (see module docstring)."""
     k = -0.938 / 14.0
-    return GearPair(
+    return GearGeometry(
         24, 95, 14 * MM, 20 * DEG, 10 * DEG, 360 * MM, x1=0.48, x2=0.6691, k1=k, k2=k, centre_distance=861 * MM
     )
 
@@ -316,7 +316,7 @@ def test_open_period_table_needs_no_equal_rows():
 
 def test_bad_gear_inputs_name_the_field():
     ok = dict(z1=19, z2=38, m_n=1e-3, alpha_n=20 * DEG, beta=20 * DEG, b=15e-3)
-    GearPair(**ok)
+    GearGeometry(**ok)
     cases = [
         (dict(m_n=0.0), "m_n"),
         (dict(m_n=-1e-3), "m_n"),
@@ -333,7 +333,7 @@ def test_bad_gear_inputs_name_the_field():
     ]
     for change, field in cases:
         with pytest.raises(InputError) as e:
-            GearPair(**{**ok, **change})
+            GearGeometry(**{**ok, **change})
         assert e.value.field == field, (change, str(e.value))
 
 

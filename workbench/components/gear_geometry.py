@@ -105,7 +105,7 @@ def _check_finite(field: str, value) -> float:
 
 
 @dataclass(frozen=True)
-class GearPair:
+class GearGeometry:
     """A cylindrical involute gear pair, spur or helical, external or internal.
 
     Parameters
@@ -414,7 +414,7 @@ def check_planetary_teeth(z_sun: int, z_planet: int, z_ring: int, n_planets: int
         )
 
 
-def planetary_pairs(z_sun, z_planet, z_ring, m_n, alpha_n, beta, b) -> tuple[GearPair, GearPair]:
+def planetary_pairs(z_sun, z_planet, z_ring, m_n, alpha_n, beta, b) -> tuple[GearGeometry, GearGeometry]:
     """The two gear pairs of a simple planetary stage without profile shift.
 
     Parameters
@@ -428,7 +428,7 @@ def planetary_pairs(z_sun, z_planet, z_ring, m_n, alpha_n, beta, b) -> tuple[Gea
 
     Returns
     -------
-    (GearPair, GearPair)
+    (GearGeometry, GearGeometry)
         ``(sun_planet, planet_ring)``: the external pair sun (gear 1) –
         planet (gear 2) and the internal pair planet (gear 1) – ring (gear 2).
 
@@ -436,10 +436,10 @@ def planetary_pairs(z_sun, z_planet, z_ring, m_n, alpha_n, beta, b) -> tuple[Gea
     ------
     InputError
         ``"z_ring"`` if ``z_ring != z_sun + 2 z_planet``, or the errors of
-        :class:`GearPair`.
+        :class:`GearGeometry`.
     """
     check_planetary_teeth(z_sun, z_planet, z_ring)
     z_s, z_p, z_r = int(z_sun), int(z_planet), int(z_ring)
-    sun_planet = GearPair(z1=z_s, z2=z_p, m_n=m_n, alpha_n=alpha_n, beta=beta, b=b)
-    planet_ring = GearPair(z1=z_p, z2=z_r, m_n=m_n, alpha_n=alpha_n, beta=beta, b=b, internal=True)
+    sun_planet = GearGeometry(z1=z_s, z2=z_p, m_n=m_n, alpha_n=alpha_n, beta=beta, b=b)
+    planet_ring = GearGeometry(z1=z_p, z2=z_r, m_n=m_n, alpha_n=alpha_n, beta=beta, b=b, internal=True)
     return sun_planet, planet_ring

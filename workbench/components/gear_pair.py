@@ -42,9 +42,9 @@ from workbench.maps.mesh_stiffness import MeshStiffnessTable, generate_mesh_stif
 
 
 def check_external_pair(field: str, geometry) -> None:
-    """Refuse anything but an external :class:`~workbench.components.gear_geometry.GearPair`."""
-    if not isinstance(geometry, gear_geometry.GearPair):
-        raise InputError(field, f"expected a gear_geometry.GearPair, got {type(geometry).__name__}")
+    """Refuse anything but an external :class:`~workbench.components.gear_geometry.GearGeometry`."""
+    if not isinstance(geometry, gear_geometry.GearGeometry):
+        raise InputError(field, f"expected a gear_geometry.GearGeometry, got {type(geometry).__name__}")
     if geometry.internal:
         raise InputError(field, "a parallel-axis gear pair here is external (internal pairs belong to a planetary)")
 
@@ -134,7 +134,7 @@ class GearPair(Composite):
     Parameters
     ----------
     name : str
-    geometry : gear_geometry.GearPair
+    geometry : gear_geometry.GearGeometry
         External pair; its ``z1``, ``z2`` are the tooth numbers.
     table : MeshStiffnessTable, optional
         Stiffness over (mesh phase, normal load); default: generated from the

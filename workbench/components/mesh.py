@@ -87,7 +87,7 @@ import numpy as np
 
 from workbench.block import Block, Elastic, Equations, Flange, Parameter, Port, Symbols, Variable
 from workbench.checks import is_positive
-from workbench.components.gear_geometry import GearPair
+from workbench.components.gear_geometry import GearGeometry
 from workbench.errors import InputError
 from workbench.maps.mesh_stiffness import MeshStiffnessTable
 
@@ -117,10 +117,10 @@ class GearMesh(Block):
     ----------
     name : str
         E.g. ``"gear.sp1"``.
-    pair : GearPair
+    pair : GearGeometry
         Geometry; ``pair.internal`` selects the ring–planet form. For the
         external pair gear 1 is the sun; for the internal pair gear 1 is the
-        planet and gear 2 the ring (the GearPair convention), and this block
+        planet and gear 2 the ring (the GearGeometry convention), and this block
         takes the ring as its wheel.
     table : MeshStiffnessTable
         Stiffness along the normal line of action [N/m] over (mesh phase, load).
@@ -141,7 +141,7 @@ class GearMesh(Block):
     def __init__(
         self,
         name: str,
-        pair: GearPair,
+        pair: GearGeometry,
         table: MeshStiffnessTable,
         *,
         phase: float = 0.0,
@@ -155,8 +155,8 @@ class GearMesh(Block):
         deflection_scale: float = 1e-6,
         energy_outputs: bool = True,
     ):
-        if not isinstance(pair, GearPair):
-            raise InputError(f"{name}.pair", f"expected a GearPair, got {type(pair).__name__}")
+        if not isinstance(pair, GearGeometry):
+            raise InputError(f"{name}.pair", f"expected a GearGeometry, got {type(pair).__name__}")
         if not isinstance(table, MeshStiffnessTable):
             raise InputError(f"{name}.table", f"expected a MeshStiffnessTable, got {type(table).__name__}")
         if not D >= 0:
@@ -167,7 +167,7 @@ class GearMesh(Block):
         if self.own_load_key:
             table.check_own_load_keying()
         self.internal = pair.internal
-        if self.internal:  # GearPair: gear 1 = planet, gear 2 = ring; here body 1 = ring
+        if self.internal:  # GearGeometry: gear 1 = planet, gear 2 = ring; here body 1 = ring
             self.r_b1, self.r_b2, self.z_1 = abs(pair.base_radius2), pair.base_radius1, pair.z2
         else:
             self.r_b1, self.r_b2, self.z_1 = pair.base_radius1, pair.base_radius2, pair.z1

@@ -336,7 +336,7 @@ class DynamicPlanetaryGear(Composite):
     Parameters
     ----------
     name : str
-    pair_sp, pair_rp : GearPair
+    pair_sp, pair_rp : GearGeometry
         Sun–planet and planet–ring geometry (e.g. from
         :func:`~workbench.components.gear_geometry.planetary_pairs`).
     n_planets : int

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from workbench.checks import is_real
-from workbench.components.gear_geometry import GearPair
+from workbench.components.gear_geometry import GearGeometry
 from workbench.errors import InputError, check_magic, reading
 from workbench.maps.axes import check_axis, check_values, lookup_modes
 from workbench.units import DEG_TO_RAD, RAD_TO_DEG
@@ -68,7 +68,7 @@ MESH_STIFFNESS_CORRECTION = 0.8
 # --------------------------------------------------------------------------
 # ISO 6336-1 method B
 # --------------------------------------------------------------------------
-def _pinion_first(pair: GearPair) -> tuple[float, float, float, float]:
+def _pinion_first(pair: GearGeometry) -> tuple[float, float, float, float]:
     """``(z_n1, z_n2, x1, x2)`` in ISO order: 1 = pinion (smaller gear).
 
     For an internal pair the pinion is the external gear and ``z_n2 = inf``
@@ -100,7 +100,7 @@ def minimum_flexibility(z_n1: float, z_n2: float, x1: float, x2: float) -> float
     )
 
 
-def theoretical_single_stiffness(pair: GearPair) -> float:
+def theoretical_single_stiffness(pair: GearGeometry) -> float:
     """Theoretical single stiffness ``c'_th = 1 / q'`` [N/m²].
 
     ISO 6336-1:2019 method B, for solid steel spur gears with the basic rack
@@ -175,7 +175,7 @@ def low_load_factor(line_load: float, floor: float = 1.0e3, exponent=ISO_LOAD_EX
 
 
 def single_stiffness(
-    pair: GearPair,
+    pair: GearGeometry,
     *,
     C_M: float = MESH_STIFFNESS_CORRECTION,
     C_R: float = 1.0,
@@ -205,7 +205,7 @@ def mesh_stiffness_from_single(c_single: float, eps_alpha: float) -> float:
     return c_single * (0.75 * eps_alpha + 0.25)
 
 
-def mesh_stiffness(pair: GearPair, **factors) -> float:
+def mesh_stiffness(pair: GearGeometry, **factors) -> float:
     """Mean mesh stiffness per unit face width ``c_gamma_alpha`` [N/m²] at full load.
 
     ``factors`` go to :func:`single_stiffness` (``C_M``, ``C_R``, ``C_B``,
@@ -219,12 +219,12 @@ def total_stiffness(c_per_width: float, b: float) -> float:
     return c_per_width * b
 
 
-def tangential_load(normal_load, pair: GearPair):
+def tangential_load(normal_load, pair: GearGeometry):
     """Transverse tangential load at the reference circle ``F_t = F_N cos(alpha_n) cos(beta)`` [N]."""
     return np.asarray(normal_load, dtype=float) * math.cos(pair.alpha_n) * math.cos(pair.beta)
 
 
-def normal_load(tangential, pair: GearPair):
+def normal_load(tangential, pair: GearGeometry):
     """Normal load along the line of action ``F_N = F_t / (cos(alpha_n) cos(beta))`` [N]."""
     return np.asarray(tangential, dtype=float) / (math.cos(pair.alpha_n) * math.cos(pair.beta))
 
@@ -293,7 +293,7 @@ def contact_line_length(
     return total * b / math.cos(beta_b)
 
 
-def stiffness_shape(phi, pair: GearPair, tooth_profile: Callable | None = None):
+def stiffness_shape(phi, pair: GearGeometry, tooth_profile: Callable | None = None):
     """Angle shape of the mesh stiffness, normalised to mean 1 over one period [-].
 
     ``L(phi) / mean(L)`` with ``L`` from :func:`contact_line_length`. The
@@ -708,7 +708,7 @@ def _parse_numbers(field: str, cells, path, row: int) -> np.ndarray:
 # --------------------------------------------------------------------------
 # Generator
 # --------------------------------------------------------------------------
-def _sampled_shape(angle: np.ndarray, pair: GearPair, tooth_profile, include_end_point: bool) -> np.ndarray:
+def _sampled_shape(angle: np.ndarray, pair: GearGeometry, tooth_profile, include_end_point: bool) -> np.ndarray:
     """Shape on the grid, periodic, with the mean of its linear interpolant equal to 1."""
     shape = stiffness_shape(angle, pair, tooth_profile)
     if include_end_point:
@@ -720,7 +720,7 @@ def _sampled_shape(angle: np.ndarray, pair: GearPair, tooth_profile, include_end
 
 
 def generate_mesh_stiffness(
-    pair: GearPair,
+    pair: GearGeometry,
     loads_N,
     n_angle: int = 256,
     *,
@@ -753,7 +753,7 @@ def generate_mesh_stiffness(
 
     Parameters
     ----------
-    pair : GearPair
+    pair : GearGeometry
         The gear pair (one mesh).
     loads_N : array_like
         Load axis ``'load_N'``: the **normal** load per mesh along the line of

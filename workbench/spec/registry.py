@@ -38,9 +38,8 @@ from importlib import metadata
 from workbench.block import Block
 from workbench.components.differential import Differential
 from workbench.components.drives import InductionDrive, PmsmDrive
-from workbench.components.gear_geometry import GearPair
-from workbench.components.gear_pair import GearPair as GearPairStage
-from workbench.components.gear_pair import IdealGearPair
+from workbench.components.gear_geometry import GearGeometry
+from workbench.components.gear_pair import GearPair, IdealGearPair
 from workbench.components.induction import InductionMachine, InductionMachineParams
 from workbench.components.inverter import AverageInverter, DcLink
 from workbench.components.losses import Drag, LoadLoss
@@ -199,7 +198,7 @@ def builtin_components() -> dict[str, Constructor]:
         "Shaft": Constructor(Shaft, units={"twist0": "rad", "twist_scale": "rad"}),
         "IdealGearPair": Constructor(IdealGearPair, units={"m_n": "m", "beta": "rad", "baumgarte": "1/s"}),
         "GearPair": Constructor(
-            GearPairStage, units={"loads_N": "N", "backlash": "m", "phase": "rad", "deflection_scale": "m"}
+            GearPair, units={"loads_N": "N", "backlash": "m", "phase": "rad", "deflection_scale": "m"}
         ),
         "Differential": Constructor(Differential, units={"baumgarte": "1/s"}),
         "Drag": Constructor(Drag, units={"T_c": "N m", "c_v": "N m s/rad", "c_q": "N m s^2/rad^2", "w_eps": "rad/s"}),
@@ -214,9 +213,9 @@ def builtin_factories() -> dict[str, Constructor]:
     """Factories for arguments that are objects (tables, maps, designs, geometry): name → constructor."""
     return {
         "gear_pair": Constructor(
-            GearPair,
+            GearGeometry,
             units={"m_n": "m", "alpha_n": "rad", "beta": "rad", "b": "m", "centre_distance": "m"},
-            doc="a cylindrical involute gear pair (workbench.components.gear_geometry.GearPair)",
+            doc="a cylindrical involute gear pair's geometry (workbench.components.gear_geometry.GearGeometry)",
         ),
         "iso6336_mesh_stiffness": Constructor(
             generate_mesh_stiffness,

@@ -390,6 +390,25 @@ def test_params_run_and_reference_errors(tmp_path):
     assert [int(ln.split(":")[1]) for ln in lines] == sorted(int(ln.split(":")[1]) for ln in lines)  # sorted by line
 
 
+def test_start_values_set_x0_and_their_errors(tmp_path):
+    good = write(tmp_path, BASE + '\n[start]\n"load.speed" = "60 rpm"\n', "good.toml")
+    problem = load_spec(good)
+    res = problem.run(problem.cases[0], t_end=0.01)
+    assert res["load.speed"][0] == pytest.approx(2 * math.pi)  # 60 rpm as the start value, in rad/s
+    text = BASE + '\n[start]\n"load.sped" = 1.0\n"motor.speed" = "3 N m"\n'
+    path = write(tmp_path, text)
+    lines = errors(path)
+    expect = [
+        (
+            line_of(path, '"load.sped"'),
+            "start.\"load.sped\": 'load.sped' is not a state of the system; its states are: ",
+        ),
+        (line_of(path, '"motor.speed"'), 'start."motor.speed": expected a speed in rad/s, got "3 N m"'),
+    ]
+    for line, text_ in expect:
+        assert any(ln.startswith(f"{path}:{line}: ") and text_ in ln for ln in lines), (text_, lines)
+
+
 def test_data_objects_factories_and_their_errors(tmp_path):
     text = textwrap.dedent(
         """

@@ -35,9 +35,9 @@ from workbench.system import System
 from workbench.units import dimension
 
 TOP_LEVEL: tuple[str, ...] = ("title", "description", "connections", "components", "data", "define", "derived")
-TOP_LEVEL += ("params", "scenario", "run", "cases")
+TOP_LEVEL += ("params", "start", "scenario", "run", "cases")
 """Keys a spec file may have at its top level."""
-CASE_KEYS = ("components", "connections", "define", "derived", "params", "run")
+CASE_KEYS = ("components", "connections", "define", "derived", "params", "start", "run")
 """What a ``[cases.<name>]`` table may change."""
 RUN_KEYS = ("t_end", "fs", "solver", "solver_settings", "sampled", "channels")
 INTEGRATORS = ("idas", "cvodes", "rk4")
@@ -126,6 +126,8 @@ class Case:
     inputs: dict[str, Callable]
     params: dict[str, float]
     channels: list[str] | None
+    start: dict[str, float] = field(default_factory=dict)
+    """Start values of states by name (``simulate(x0=...)``), SI."""
 
 
 @dataclass
@@ -783,6 +785,11 @@ class _Reader:
             merged_derived = self._merged(doc, patch, case_path, "derived")
             where = merged_derived[err.field][1] if err.field in merged_derived else ("params",)
             self.issue(where, err.message)
+        start = {}
+        for q, (raw, where) in self._merged(doc, patch, case_path, "start").items():
+            v = self._start(system, q, raw, where)
+            if v is not None:
+                start[q] = v
         channels = run.channels
         if case_path is not None and isinstance(patch.get("run"), dict):
             extra = patch["run"]
@@ -807,6 +814,7 @@ class _Reader:
             {k: fn for k, (fn, _, _) in scenario.items() if fn is not None},
             params,
             None if channels is None else [c for c, _ in channels],
+            start,
         )
 
     def _expression(self, text, where: ItemPath) -> Expression | None:
@@ -834,6 +842,21 @@ class _Reader:
             system.parameters({q: v})
         except InputError as err:
             self.issue(where, err.message)
+            return None
+        return float(v)
+
+    def _start(self, system: System, q: str, raw, where: ItemPath) -> float | None:
+        """A start value of state ``q`` in its unit (SI if a plain number), checked finite."""
+        if q not in system.x_names:
+            shown = ", ".join(system.x_names[:30]) + (" ..." if len(system.x_names) > 30 else "")
+            self.issue(where, f"'{q}' is not a state of the system; its states are: {shown}")
+            return None
+        unit = system.unit(q)
+        v = self.value(raw, where, unit)
+        if v is FAILED:
+            return None
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            self.issue(where, f"expected {describe(unit)} (a finite start value), got {raw!r}")
             return None
         return float(v)
 

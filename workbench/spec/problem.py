@@ -121,6 +121,7 @@ class SpecProblem:
             solver=solver or self.solver(),
             params=c.params | (params or {}),
             inputs=c.inputs,
+            x0=c.start or None,
             channels=c.channels,
             progress=progress,
             meta={"spec": str(self.spec.path), "case": c.name, "title": self.spec.title},

@@ -64,7 +64,7 @@ from workbench.control.delay import PadeDelay
 from workbench.control.im_foc import InductionFoc, InductionFocDesign
 from workbench.control.pi import SpeedPI
 from workbench.control.pmsm_control import PmsmCurrentControlDesign, PmsmTorqueControl
-from workbench.control.references import SpeedRamp, TorqueReference
+from workbench.control.references import Profile, SpeedRamp, TorqueReference
 from workbench.control.sample_hold import SampleHold
 from workbench.errors import InputError
 from workbench.maps.mesh_stiffness import MeshStiffnessTable, generate_mesh_stiffness
@@ -186,6 +186,7 @@ def builtin_components() -> dict[str, Constructor]:
         "SpeedPI": Constructor(SpeedPI),
         "SpeedRamp": Constructor(SpeedRamp),
         "TorqueReference": Constructor(TorqueReference),
+        "Profile": Constructor(Profile, doc="points: [[t, value], ...] as plain numbers (s, and the profile's unit)"),
         "InductionFoc": Constructor(InductionFoc),
         "PmsmTorqueControl": Constructor(PmsmTorqueControl),
         "ActiveDamping": Constructor(ActiveDamping, units={"speed_scale": "rad/s"}),

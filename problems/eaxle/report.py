@@ -188,14 +188,23 @@ def write_report(problem, runs: dict, summary: dict, out_dir) -> list[Path]:
             a.legend(fontsize=8)
         save(fig, "clunk_tooth_forces.png")
 
-        spec = spectrogram(r.t, r["stage1.force"], window_s=0.1, unit="N")
-        ax = plot_spectrogram(  # (axes, image)
-            spec,
-            order_lines=(r.t, r["rotor.speed"], [P.z_stage1[0], 2 * P.z_stage1[0]]),
-            f_max=3000.0,
-            title="stage-1 tooth force: mesh orders 23 and 46 (motor revolutions) through the run",
-        )
-        save(ax[0].figure, "mesh_orders_stage1.png")
+    if "run-up" in runs:
+        r = runs["run-up"]
+        z1, z2 = P.z_stage1
+        stage2_order = P.z_stage2[0] * z1 / z2  # stage-2 pinion teeth per motor revolution (on the intermediate)
+        for st, orders, f_max in (
+            ("stage1", [z1, 2 * z1], 5000.0),
+            ("stage2", [stage2_order, 2 * stage2_order], 1500.0),
+        ):
+            spec = spectrogram(r.t, r[f"{st}.force"], window_s=0.1, unit="N")
+            names = ", ".join(f"{o:.4g}" for o in orders)
+            ax = plot_spectrogram(  # (axes, image)
+                spec,
+                order_lines=(r.t, r["rotor.speed"], orders),
+                f_max=f_max,
+                title=f"run-up, {st} tooth force: mesh orders {names} (per motor revolution)",
+            )
+            save(ax[0].figure, f"mesh_orders_{st}.png")
 
     (out / "README.md").write_text(_readme(summary))
     files.append(out / "README.md")
@@ -220,7 +229,8 @@ def _readme(s: dict) -> str:
         "e-axles of this ratio mostly use two parallel stages, and their backlash gives the clunk.",
         "",
         f"Scenarios from {V0 * 3.6:.0f} km/h: tip-in 0 → {T_DRIVE:.0f} N m in {RISE * 1e3:.0f} ms at t = {T_TIP} s; "
-        f"tip-out to {T_REGEN:.0f} N m (regen) in {RISE * 1e3:.0f} ms at t = {T_OUT} s; both with the anti-jerk on.",
+        f"tip-out to {T_REGEN:.0f} N m (regen) in {RISE * 1e3:.0f} ms at t = {T_OUT} s; both with the anti-jerk on; "
+        "a run-up at 150 N m for 6 s.",
         "",
         "## The shuffle mode, three ways",
         "",
@@ -283,7 +293,14 @@ def _readme(s: dict) -> str:
         "",
         "![](clunk_tooth_forces.png)",
         "",
+        "Run-up (150 N m from 30 km/h for 6 s): the mesh orders in the tooth forces. Stage 2's order "
+        "(19 · 23/71 = 6.155 per motor revolution) and its harmonics dominate both stages' forces; stage 1's "
+        "own order 23 is weak, because its overlap ratio ε_β = 2.02 is nearly whole, so the total contact-line "
+        "length (and the mesh stiffness) hardly varies over a mesh period (stage 2: ε_β = 1.45).",
+        "",
         "![](mesh_orders_stage1.png)",
+        "",
+        "![](mesh_orders_stage2.png)",
         "",
     ]
     lines += [f"![](speeds_torques_{c}.png)" for c in CASES] + [""]

@@ -7,7 +7,9 @@ Scenarios (the vehicle rolling at 30 km/h, no torque, at t = 0):
   (regenerative braking) in 50 ms: the gear backlash is traversed (clunk); 2 s.
 * ``tip-in-anti-jerk``, ``tip-out-anti-jerk``: the same with the anti-jerk
   control (:class:`~workbench.control.anti_jerk.AntiJerk`) on, its gain tuned
-  by :func:`tune_anti_jerk`.
+  by :meth:`EaxleTipIn.anti_jerk_gain`.
+* ``run-up``: 150 N m from 30 km/h for 6 s (to about 75 km/h): the gear-mesh
+  orders sweep through the spectrum.
 
 The shuffle mode is measured three ways: from the transient (a damped
 sinusoid fitted to the vehicle acceleration after the tip-in), from
@@ -54,11 +56,17 @@ RIPPLE_ORDER = 24
 """Lowest torque-ripple order of the PMSM per revolution (the period the linearisation averages over)."""
 N_ROTOR_ANGLES = 8
 MESH_STAGES = ("stage1", "stage2")
-CASES = ("tip-in", "tip-out", "tip-in-anti-jerk", "tip-out-anti-jerk")
+T_RUN_UP = 150.0
+"""Torque request of the run-up, N m (inside the voltage limit up to its end speed)."""
+RUN_UP_END = 6.0
+"""End of the run-up, s (30 → about 75 km/h)."""
+CASES = ("tip-in", "tip-out", "tip-in-anti-jerk", "tip-out-anti-jerk", "run-up")
 
 
 def request_points(case: str) -> list[tuple[float, float]]:
     """The torque request of a case, (t s, T N m) points, linear in between."""
+    if case == "run-up":
+        return [(0.0, 0.0), (T_TIP, 0.0), (T_TIP + RISE, T_RUN_UP)]
     pts = [(0.0, 0.0), (T_TIP, 0.0), (T_TIP + RISE, T_DRIVE)]
     if case.startswith("tip-out"):
         pts += [(T_OUT, T_DRIVE), (T_OUT + RISE, T_REGEN)]
@@ -66,7 +74,8 @@ def request_points(case: str) -> list[tuple[float, float]]:
 
 
 def case_end(case: str) -> float:
-    return 2.0 if case.startswith("tip-out") else 1.0
+    """Default end time of a case, s."""
+    return {"run-up": RUN_UP_END}.get(case, 2.0 if case.startswith("tip-out") else 1.0)
 
 
 # ------------------------------------------------------------------ transient measures
@@ -179,10 +188,10 @@ class EaxleTipIn:
     name: str = "eaxle-tip-in"
     description: str = (
         "EV e-axle (150 kW PMSM, two helical stages 9.59:1, open differential, unequal half-shafts, 1800 kg): "
-        "tip-in 0-250 N m at 30 km/h, tip-out to regen (clunk), anti-jerk control"
+        "tip-in 0-250 N m at 30 km/h, tip-out to regen (clunk), anti-jerk control, run-up"
     )
     cases: tuple[str, ...] = CASES
-    t_end: float = 2.0
+    t_end: float = RUN_UP_END
     fs: float = 20e3
     solvers: tuple[str, ...] = ("rk4",)
     zeta_min: float = 0.7

@@ -40,6 +40,7 @@ from workbench import interrupts
 from workbench.errors import InputError, RunInterrupted, SolverError, WorkbenchError
 from workbench.output_folder import OutputFolder, strict_json
 from workbench.problem import Problem, available_problems, load_problem
+from workbench.solvers import Recording
 
 COMMAND_GROUP = "workbench.commands"
 """Entry-point group of further CLI commands (``register(subparsers)`` functions)."""
@@ -152,15 +153,19 @@ def cmd_run(args) -> int:
             )
     check_positive_flags(args, {"t_end": "--t-end", "fs": "--fs"})
     solver = solver_from_flags(problem, args)
+    streams = accepts(problem.run, "recording")
+    storage = storage_from_flags(args, problem, streams)
     if hasattr(problem, "check_grid"):  # a spec checks --t-end/--fs against its control rate before the folder is made
         problem.check_grid(args.t_end, args.fs)
     with OutputFolder(args.out or default_out) as folder:
         runs = {}
+        stream = folder.scratch / "results.h5"  # the runs stream here; staged only when every case has run
         for c in cases:
             progress = None if args.quiet else progress_bar(f"{problem.name} [{c}]")
+            extra = {"recording": Recording(stream, group=c.replace("/", "|"), **storage)} if streams else {}
             try:
                 interrupts.check()  # a stop asked for while the last case was being reported
-                runs[c] = problem.run(c, t_end=args.t_end, fs=args.fs, solver=solver, progress=progress)
+                runs[c] = problem.run(c, t_end=args.t_end, fs=args.fs, solver=solver, progress=progress, **extra)
             except SolverError as err:
                 kept = save_partial(folder, "results-failed.h5", runs, c, err.partial)
                 raise WorkbenchError(
@@ -175,11 +180,14 @@ def cmd_run(args) -> int:
                 raise InputError(RUN_FLAGS.get(err.field, err.field), err.message) from None
         summary = problem.summary(runs)
         with interrupts.deferred_signals(), writing(folder, runs):  # the new set is written whole, or not at all
-            h5 = folder.staging / "results.h5"
-            for c, res in runs.items():
-                res.save(h5, group=c.replace("/", "|"))
             problem.report(runs, summary, folder.staging)
             (folder.staging / "summary.json").write_text(strict_json(summary))
+            if streams:
+                folder.stage(stream, "results.h5")
+            else:
+                h5 = folder.staging / "results.h5"
+                for c, res in runs.items():
+                    res.save(h5, group=c.replace("/", "|"))
             written = folder.commit()
     for f in written:
         print(f"wrote {f}")
@@ -195,8 +203,8 @@ def writing(folder: OutputFolder, runs: dict | None = None) -> Iterator[None]:
     """Check the free space for ``runs`` first (HDF5 does not survive a full disk well), then turn a failed
     write (a full disk, a lost mount) into a WorkbenchError saying where; the earlier files stay."""
     need = REPORT_ALLOWANCE + sum(
-        res.t.nbytes + sum(v.nbytes for v in res.data.values()) for res in (runs or {}).values() if res is not None
-    )
+        res.nbytes for res in (runs or {}).values() if res is not None and res.files is None
+    )  # a streamed run is on disk already
     free = shutil.disk_usage(folder.path).free
     if need > free:
         raise WorkbenchError(
@@ -216,12 +224,56 @@ def save_partial(folder: OutputFolder, name: str, runs: dict, case: str, partial
     there changes); returns the file."""
     with interrupts.deferred_signals(), writing(folder, runs | {case: partial}):
         path = folder.staging / name
-        for c, res in runs.items():
-            res.save(path, group=c.replace("/", "|"))
-        if partial is not None:
-            partial.save(path, group=case.replace("/", "|"))
+        streamed = [r.files.path for r in [*runs.values(), partial] if r is not None and r.files is not None]
+        if streamed and all(p == folder.scratch / "results.h5" for p in streamed):
+            folder.stage(streamed[0], name)  # every run streamed into one file: it is the partial set
+        else:
+            for c, res in runs.items():
+                res.save(path, group=c.replace("/", "|"))
+            if partial is not None:
+                partial.save(path, group=case.replace("/", "|"))
         folder.commit()
     return folder.path / name
+
+
+def accepts(function, keyword: str) -> bool:
+    """Whether ``function`` takes the keyword argument ``keyword``."""
+    import inspect
+
+    params = inspect.signature(function).parameters
+    return keyword in params or any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
+
+
+def storage_from_flags(args, problem, streams: bool) -> dict:
+    """The :class:`Recording` settings from ``--store-rate``, ``--float32`` and ``--compression`` (checked).
+
+    Raises
+    ------
+    InputError
+        Naming the flag: a malformed ``PATTERN=HZ``, a rate <= 0, or storage
+        flags for a problem whose runs cannot stream.
+    """
+    rates: dict[str, float] = {}
+    for item in args.store_rate or []:
+        pattern, sep, value = item.partition("=")
+        try:
+            rate = float(value)
+        except ValueError:
+            rate = float("nan")
+        if not sep or not pattern or not (math.isfinite(rate) and rate > 0):
+            raise InputError("--store-rate", f"expected PATTERN=HZ with a rate > 0 (e.g. 'gear.*=1000'), got {item!r}")
+        rates[pattern] = rate
+    given = bool(rates) or args.float32 or args.compression is not None
+    if given and not streams:
+        raise InputError(
+            "--store-rate/--float32/--compression",
+            f"problem {problem.name} does not stream its runs (its run() takes no recording), so these do not apply",
+        )
+    out: dict = {"rates": rates, "dtype": "float32" if args.float32 else "float64"}
+    if args.compression is not None:
+        out["compression"] = args.compression
+    Recording("check", **out)  # the settings' own checks, before anything runs
+    return out
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -254,6 +306,18 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=None,
         help="step in s: the step of rk4, the largest internal step of idas/cvodes",
+    )
+    r.add_argument(
+        "--store-rate",
+        action="append",
+        default=None,
+        metavar="PATTERN=HZ",
+        help="store the channels matching PATTERN at HZ (anti-alias filtered, decimated; repeat, the last match "
+        "wins), e.g. --store-rate '*=1000' --store-rate 'carrier.torque=16000'",
+    )
+    r.add_argument("--float32", action="store_true", help="store the channels as float32 (default float64)")
+    r.add_argument(
+        "--compression", choices=("gzip", "lzf", "none"), default=None, help="compression of results.h5 (default gzip)"
     )
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=cmd_run)

@@ -6,6 +6,10 @@
   that cannot be created or written: an :class:`InputError` naming the option);
 * a lock file (``.workbench.lock``, ``flock``) keeps a second command from
   writing into the same folder at the same time;
+* files a command writes while it runs (a run streaming its results) go into
+  a scratch folder inside it (:attr:`OutputFolder.scratch`), which is never
+  committed: a file from there is moved into the staging folder
+  (:meth:`OutputFolder.stage`) only when the command has succeeded;
 * everything is written into a staging folder inside it and moved into place
   with ``os.replace`` by :meth:`OutputFolder.commit`, so the earlier results,
   summary and report stay complete until the new set is; a command that fails
@@ -46,6 +50,7 @@ class OutputFolder:
             raise InputError(option, f"cannot write into {self.path}: {err.strerror}") from None
         self._lock_fd: int | None = None
         self.staging = self.path  # set on entry
+        self.scratch = self.path  # set on entry
         self._committed = False
 
     def __enter__(self) -> OutputFolder:
@@ -60,6 +65,7 @@ class OutputFolder:
             ) from None
         self._lock_fd = fd
         self.staging = Path(tempfile.mkdtemp(prefix=".staging-", dir=self.path))
+        self.scratch = Path(tempfile.mkdtemp(prefix=".scratch-", dir=self.path))
         return self
 
     def final(self, staged: Path) -> Path:
@@ -77,8 +83,15 @@ class OutputFolder:
         self._committed = True
         return moved
 
+    def stage(self, src: Path, name: str) -> Path:
+        """Move a file (e.g. from :attr:`scratch`) into the staging folder as ``name``; returns its staged path."""
+        dst = self.staging / name
+        os.replace(src, dst)
+        return dst
+
     def __exit__(self, *exc) -> None:
         shutil.rmtree(self.staging, ignore_errors=True)
+        shutil.rmtree(self.scratch, ignore_errors=True)
         if self._lock_fd is not None:
             fcntl.flock(self._lock_fd, fcntl.LOCK_UN)
             os.close(self._lock_fd)

@@ -17,7 +17,7 @@ from typing import Protocol
 
 from workbench.errors import InputError, unknown_name
 from workbench.results import Results
-from workbench.solvers import BackendOptions
+from workbench.solvers import BackendOptions, Recording
 
 ENTRY_POINT_GROUP = "workbench.problems"
 
@@ -60,8 +60,11 @@ class Problem(Protocol):
         fs: float | None = None,
         solver: BackendOptions | None = None,
         progress: Callable[[float, float], None] | None = None,
+        recording: Recording | None = None,
     ) -> Results:
-        """Simulate one case."""
+        """Simulate one case; with ``recording`` the run streams its channels into that file (and group)
+        and returns the result read lazily from it. A problem whose ``run`` takes no ``recording`` is run
+        in memory and saved afterwards."""
 
     def summary(self, runs: dict[str, Results]) -> dict:
         """Headline figures of the runs (JSON-serialisable, SI or stated units in the key): summary.json."""

@@ -1,8 +1,13 @@
-"""Results of a transient run: named channels on one time grid, with units and metadata.
+"""Results of a transient run: named channels over time, with units and metadata.
 
 ``res["sun.speed"]`` is a numpy array over ``res.t`` (s), in the unit
 ``res.units["sun.speed"]`` (SI). ``res.meta`` holds the problem, the parameter
 values, the solver options and statistics, and the package versions.
+
+A result lives in memory, or in a file a run streamed into
+(:mod:`workbench.result_file`): then a channel is read when it is asked for,
+:meth:`Results.slice` and :meth:`Results.window` read only the part they need,
+and a channel stored at a lower rate has its own times (:meth:`Results.time`).
 
 Files: :meth:`Results.save` / :meth:`Results.load` (HDF5 via h5py),
 :meth:`Results.to_mat` (MATLAB; dots in names become underscores) and
@@ -14,7 +19,6 @@ from __future__ import annotations
 import json
 import platform
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -37,38 +41,85 @@ def package_versions() -> dict[str, str]:
     return out
 
 
-@dataclass
 class Results:
-    """Named channels over a common time grid.
+    """Named channels over time, in memory or read lazily from a result file.
 
     Attributes
     ----------
     t : ndarray, shape (n,)
-        Time, s.
-    data : dict
-        Channel name → array of shape (n,).
+        Time of the main grid, s (the grid of the channels stored at the
+        highest rate; all channels of an in-memory result share it).
+    data : mapping
+        Channel name → array. A dict for a result in memory; for a result
+        read from a streamed file (:meth:`load`) a
+        :class:`~workbench.result_file.FileChannels` that reads a channel when
+        it is asked for.
     units : dict
         Channel name → SI unit string.
     meta : dict
         JSON-serialisable metadata.
+
+    A channel stored at a lower rate (a streamed run's ``rates``) has its own
+    times, :meth:`time`; ``res[name]`` gives its samples.
     """
 
-    t: np.ndarray
-    data: dict[str, np.ndarray]
-    units: dict[str, str]
-    meta: dict = field(default_factory=dict)
+    def __init__(self, t, data: Mapping[str, np.ndarray], units: Mapping[str, str], meta: dict | None = None):
+        from workbench.result_file import FileChannels
 
-    def __post_init__(self):
-        self.t = np.asarray(self.t, dtype=float)
+        self.units = dict(units)
+        self.meta = dict(meta or {})
+        self.data = data
+        if isinstance(data, FileChannels):
+            self._t = None if t is None else np.asarray(t, dtype=float)
+            return
+        self.data = dict(data)
+        self._t = np.asarray(t, dtype=float)
         for name, v in self.data.items():
-            if np.shape(v) != self.t.shape:
-                raise InputError(name, f"channel has shape {np.shape(v)}, the time grid {self.t.shape}")
+            if np.shape(v) != self._t.shape:
+                raise InputError(name, f"channel has shape {np.shape(v)}, the time grid {self._t.shape}")
+
+    @property
+    def t(self) -> np.ndarray:
+        if self._t is None:
+            files = self.files
+            assert files is not None
+            main = self.main_channel()
+            self._t = files.times(main) if main is not None else np.empty(0)
+        return self._t
+
+    @t.setter
+    def t(self, value) -> None:
+        self._t = np.asarray(value, dtype=float)
+
+    @property
+    def files(self):
+        """The :class:`~workbench.result_file.FileChannels` a lazily read result reads from, or None."""
+        from workbench.result_file import FileChannels
+
+        return self.data if isinstance(self.data, FileChannels) else None
+
+    def main_channel(self) -> str | None:
+        """A channel on the main grid (the smallest decimation step), or None without channels."""
+        files = self.files
+        if files is None:
+            return next(iter(self.data), None)
+        names = list(files)
+        return min(names, key=lambda n: files.grids[n].step) if names else None
+
+    def time(self, name: str) -> np.ndarray:
+        """Times of channel ``name``'s samples, s (``t`` unless it is stored at a lower rate)."""
+        if name not in self:
+            raise unknown_name("channel", name, list(self.data))
+        files = self.files
+        if files is None or files.grids[name].step == files.grids[self.main_channel() or name].step:
+            return self.t
+        return files.times(name)
 
     def __getitem__(self, name: str) -> np.ndarray:
         try:
             return self.data[name]
         except KeyError:
-            raise unknown_name("channel", name, self.data) from None
+            raise unknown_name("channel", name, list(self.data)) from None
 
     def __contains__(self, name: str) -> bool:
         return name in self.data
@@ -78,26 +129,68 @@ class Results:
         return list(self.data)
 
     @property
+    def nbytes(self) -> int:
+        """Bytes of the channels and the time grid as float64 (for a file-backed result: nothing is read)."""
+        files = self.files
+        if files is not None:
+            return files.nbytes()
+        return int(self.t.nbytes + sum(np.asarray(v).nbytes for v in self.data.values()))
+
+    @property
     def fs(self) -> float:
-        """Sampling rate of the grid, Hz."""
-        return (len(self.t) - 1) / (self.t[-1] - self.t[0]) if len(self.t) > 1 else float("nan")
+        """Sampling rate of the main grid, Hz."""
+        t = self.t
+        return (len(t) - 1) / (t[-1] - t[0]) if len(t) > 1 else float("nan")
 
     def at(self, name: str, t: float) -> float:
-        """Value of channel ``name`` at time ``t`` (linear interpolation).
+        """Value of channel ``name`` at time ``t`` (linear interpolation between its samples).
 
         Raises
         ------
         InputError
             If ``t`` lies outside the result's time span.
         """
-        if not self.t[0] <= t <= self.t[-1]:
-            raise InputError("t", f"time {t!r} s is outside the result, which spans [{self.t[0]:g}, {self.t[-1]:g}] s")
-        return float(np.interp(t, self.t, self[name]))
+        tt = self.time(name)
+        if not tt[0] <= t <= tt[-1]:
+            raise InputError("t", f"time {t!r} s is outside the result, which spans [{tt[0]:g}, {tt[-1]:g}] s")
+        return float(np.interp(t, tt, self[name]))
+
+    def slice(self, name: str, t0: float, t1: float) -> tuple[np.ndarray, np.ndarray]:
+        """Times and samples of channel ``name`` with ``t0 <= t <= t1``; a file-backed result reads only those."""
+        tt = self.time(name)
+        k0, k1 = int(np.searchsorted(tt, t0, "left")), int(np.searchsorted(tt, t1, "right"))
+        files = self.files
+        if files is not None:
+            return tt[k0:k1], files.read(name, k0, k1)
+        return tt[k0:k1], np.asarray(self[name])[k0:k1]
 
     def window(self, t0: float, t1: float) -> Results:
-        """The part of the result with ``t0 <= t <= t1``."""
+        """The part of the result with ``t0 <= t <= t1`` (file-backed: still lazy, only that part is read)."""
+        files = self.files
+        if files is not None:
+            i0 = int(np.ceil(t0 * files.fs - 1e-9))
+            i1 = int(np.floor(t1 * files.fs + 1e-9)) + 1
+            while i0 / files.fs < t0:
+                i0 += 1
+            while i1 > i0 and (i1 - 1) / files.fs > t1:
+                i1 -= 1
+            return Results(None, files.windowed(max(i0, 0), i1), dict(self.units), dict(self.meta))
         m = (self.t >= t0) & (self.t <= t1)
         return Results(self.t[m], {k: v[m] for k, v in self.data.items()}, dict(self.units), dict(self.meta))
+
+    def check_one_grid(self, names) -> None:
+        """Raise :class:`InputError` naming the first of ``names`` stored at another rate than ``t``."""
+        files = self.files
+        if files is None:
+            return
+        main = files.grids[self.main_channel() or names[0]].step
+        for n in names:
+            if n in files.grids and files.grids[n].step != main:
+                raise InputError(
+                    n,
+                    f"is stored at {files.fs / files.grids[n].step:g} Hz, not at the {files.fs / main:g} Hz of t; "
+                    "write channels of one rate together (Results.time gives each channel's times)",
+                )
 
     # ------------------------------------------------------------------ files
     def save(self, path: str | Path, group: str | None = None) -> Path:
@@ -105,12 +198,17 @@ class Results:
 
         With ``group``, the result goes into that group of the file and other
         groups are kept, so several runs (e.g. one per gear model) share one
-        file; without, the file is overwritten.
+        file; without, the file is overwritten. A file-backed result is
+        copied channel by channel in blocks (its memory stays bounded).
         """
         import h5py
 
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
+        if self.files is not None:
+            from workbench.result_file import copy_run
+
+            return copy_run(self.files, path, group, self.meta)
         with h5py.File(path, "a" if group else "w") as root:
             if group:
                 if group in root:
@@ -119,7 +217,7 @@ class Results:
             else:
                 f = root
             f.attrs["format"] = FORMAT
-            f.attrs["meta"] = json.dumps(self.meta, default=_json_default)
+            f.attrs["meta"] = json.dumps(self.meta, default=json_default)
             f.attrs["channels"] = json.dumps(list(self.data))  # HDF5 lists members sorted; keep the order
             f.create_dataset("t", data=self.t)
             g = f.create_group("channels")
@@ -133,7 +231,10 @@ class Results:
 
     @classmethod
     def load(cls, path: str | Path, group: str | None = None) -> Results:
-        """Read a result written by :meth:`save` (from ``group`` if given).
+        """Read a result written by :meth:`save` or streamed by a run (from ``group`` if given).
+
+        A streamed run's channels are read lazily (a channel when it is asked
+        for); a result saved from memory is read whole.
 
         Raises
         ------
@@ -144,32 +245,40 @@ class Results:
         """
         import h5py
 
+        from workbench.result_file import STREAM_FORMAT, FileChannels
+
         path = Path(path)
         if not path.is_file():
             raise InputError(str(path), "no such file")
         if not h5py.is_hdf5(path):
             raise InputError(str(path), "is not an HDF5 file, so not a workbench result file")
+        formats = (FORMAT, STREAM_FORMAT)
         with reading(path, "workbench result file"), h5py.File(path, "r") as root:
             if group is not None and group not in root:
                 raise unknown_name("result group", group, list(root))
             f = root[group] if group else root
-            runs = [k for k, v in root.items() if getattr(v, "attrs", {}).get("format") == FORMAT]
-            if group is None and f.attrs.get("format") != FORMAT and len(runs) == 1:
-                f = root[runs[0]]  # the file holds one run: that is the one meant
-            elif group is None and f.attrs.get("format") != FORMAT and runs:
+            runs = [k for k, v in root.items() if getattr(v, "attrs", {}).get("format") in formats]
+            if group is None and f.attrs.get("format") not in formats and len(runs) == 1:
+                group, f = runs[0], root[runs[0]]  # the file holds one run: that is the one meant
+            elif group is None and f.attrs.get("format") not in formats and runs:
                 raise InputError("group", f"{path} holds several runs; pass group= one of: {', '.join(runs)}")
-            if f.attrs.get("format") != FORMAT:
+            fmt = f.attrs.get("format")
+            if fmt not in formats:
                 raise InputError(
-                    str(path), f"not a workbench result file (format {f.attrs.get('format')!r}, expected {FORMAT!r})"
+                    str(path), f"not a workbench result file (format {fmt!r}, expected one of {formats!r})"
                 )
-            t = f["t"][...]
-            stored = {str(d.attrs["name"]): d for d in f["channels"].values()}
-            data, units = {}, {}
-            for name in json.loads(f.attrs["channels"]):
-                data[name] = stored[name][...]
-                units[name] = str(stored[name].attrs["unit"])
-            meta = json.loads(f.attrs["meta"])
-        return cls(t, data, units, meta)
+            if fmt == FORMAT:
+                t = f["t"][...]
+                stored = {str(d.attrs["name"]): d for d in f["channels"].values()}
+                data, units = {}, {}
+                for name in json.loads(f.attrs["channels"]):
+                    data[name] = stored[name][...]
+                    units[name] = str(stored[name].attrs["unit"])
+                meta = json.loads(f.attrs["meta"])
+                return cls(t, data, units, meta)
+        with reading(path, "workbench result file"):
+            files = FileChannels(path, group)
+        return cls(None, files, files.units, files.meta)
 
     def to_mat(self, path: str | Path) -> Path:
         """Write a MATLAB .mat file: ``t`` and one variable per channel.
@@ -180,6 +289,7 @@ class Results:
         """
         from scipy.io import savemat
 
+        self.check_one_grid(self.channels)
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         mdict: dict[str, object] = {"t": self.t}
@@ -194,7 +304,7 @@ class Results:
             names[key] = name
         mdict["units"] = units
         mdict["channel_names"] = names
-        mdict["meta_json"] = json.dumps(self.meta, default=_json_default)
+        mdict["meta_json"] = json.dumps(self.meta, default=json_default)
         savemat(path, mdict, do_compression=True, long_field_names=True)
         return path
 
@@ -232,6 +342,7 @@ class Results:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         names = channels or self.channels
+        self.check_one_grid(names)
         cols = np.column_stack([self.t] + [self[n] for n in names])
         header = ",".join(["t [s]"] + [f"{n} [{self.units.get(n, '')}]" for n in names])
         np.savetxt(path, cols, delimiter=",", header=header, comments="")
@@ -243,7 +354,8 @@ def _matlab_name(name: str) -> str:
     return key if key[:1].isalpha() else f"c_{key}"
 
 
-def _json_default(o):
+def json_default(o):
+    """JSON encoding of numpy arrays and scalars and of mappings (the rest as ``str``)."""
     if isinstance(o, np.ndarray):
         return o.tolist()
     if isinstance(o, (np.floating, np.integer)):

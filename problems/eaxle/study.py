@@ -34,7 +34,7 @@ from problems.eaxle.parameters import EaxleParams
 from problems.eaxle.system import SIDES, build_eaxle_system, rolling_start
 from workbench.errors import InputError
 from workbench.results import Results
-from workbench.solvers import RK4, Sampled, simulate
+from workbench.solvers import RK4, Recording, Sampled, simulate
 from workbench.system import System
 
 V0 = 30.0 / 3.6
@@ -216,7 +216,17 @@ class EaxleTipIn:
     def start(self) -> dict:
         return rolling_start(self.params, V0)
 
-    def run(self, case: str, *, t_end=None, fs=None, solver=None, progress=None, params=None) -> Results:
+    def run(
+        self,
+        case: str,
+        *,
+        t_end=None,
+        fs=None,
+        solver=None,
+        progress=None,
+        params=None,
+        recording: Recording | None = None,
+    ) -> Results:
         if case not in CASES:
             raise InputError("case", f"unknown case '{case}' of {self.name}; valid cases are: {', '.join(CASES)}")
         t_end = case_end(case) if t_end is None else t_end
@@ -232,6 +242,7 @@ class EaxleTipIn:
             x0=self.start(),
             progress=progress,
             meta={"problem": self.name, "case": case},
+            recording=recording,
         )
 
     # -------------------------------------------------------------- linear analysis

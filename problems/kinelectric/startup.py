@@ -42,7 +42,7 @@ from workbench.control.references import SpeedRamp
 from workbench.errors import InputError
 from workbench.problem import choose_solver
 from workbench.results import Results
-from workbench.solvers import CVODES, IDAS, RK4, BackendOptions, Sampled, simulate
+from workbench.solvers import CVODES, IDAS, RK4, BackendOptions, Recording, Sampled, simulate
 from workbench.system import System
 from workbench.units import rad_s_to_rpm
 
@@ -297,8 +297,10 @@ class StartupProblem:
         solver: BackendOptions | None = None,
         params: dict | None = None,
         progress: Callable[[float, float], None] | None = None,
+        recording: Recording | None = None,
     ) -> Results:
-        """Simulate the start-up with one gear model (default 7 s at 80 kHz), ``solver`` as :meth:`solver` gives."""
+        """Simulate the start-up with one gear model (default 7 s at 80 kHz), ``solver`` as :meth:`solver` gives;
+        ``recording`` streams the channels to a file as the run goes."""
         if case not in GEARS:
             raise InputError("case", f"unknown case '{case}' of {self.name}; valid cases are: {', '.join(GEARS)}")
         t_end = self.t_end if t_end is None else t_end
@@ -314,6 +316,7 @@ class StartupProblem:
             channels=channels,
             progress=progress,
             meta=meta,
+            recording=recording,
         )
 
     def summary(self, runs: dict[str, Results]) -> dict:

@@ -69,7 +69,7 @@ from workbench.errors import InputError
 from workbench.maps.mesh_stiffness import generate_mesh_stiffness
 from workbench.problem import choose_solver
 from workbench.results import Results
-from workbench.solvers import CVODES, IDAS, BackendOptions, simulate
+from workbench.solvers import CVODES, IDAS, BackendOptions, Recording, simulate
 from workbench.system import System
 from workbench.units import deg_to_rad
 
@@ -309,6 +309,7 @@ class PlanetaryLayoutsProblem:
         fs: float | None = None,
         solver: BackendOptions | None = None,
         progress: Callable[[float, float], None] | None = None,
+        recording: Recording | None = None,
     ) -> Results:
         held, gear, n = parse_case(case)
         t0 = time.perf_counter()
@@ -321,6 +322,7 @@ class PlanetaryLayoutsProblem:
             solver=solver or self.solver(),
             progress=progress,
             meta={"problem": self.name, "case": case, "held": held, "gear": gear, "planets": n, "build_s": build_s},
+            recording=recording,
         )
         return res
 

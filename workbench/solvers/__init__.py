@@ -29,21 +29,17 @@ from workbench import interrupts
 from workbench.errors import InputError, RunInterrupted, SolverError
 from workbench.results import Results
 from workbench.solvers.base import (
-    STATS_KEYS,
     BackendOptions,
     InputValue,
-    Recorder,
-    RunFailure,
     RunSetup,
-    TableClampWarning,
-    assemble_results,
+    input_block,
     input_matrix,
     make_setup,
     output_grid,
     output_selection,
-    table_clamping,
 )
 from workbench.solvers.fixed_step import RK4
+from workbench.solvers.recording import STATS_KEYS, Recorder, Recording, RunFailure, TableClampWarning
 from workbench.solvers.sampled import Sampled
 from workbench.solvers.sundials import CVODES, IDAS, AdaptiveOptions, integrator
 from workbench.system import System
@@ -86,6 +82,7 @@ def simulate(
     progress: Callable[[float, float], None] | None = None,
     meta: Mapping | None = None,
     nonfinite: str = "error",
+    recording: Recording | None = None,
     **settings,
 ) -> Results:
     """Integrate ``system`` from t = 0 to ``t_end`` and return the recorded outputs at ``fs``.
@@ -120,6 +117,11 @@ def simulate(
         A NaN or infinite recorded output is an error (``"error"``, default:
         a :class:`SolverError` naming the channel and the time, the result
         before it kept) or a warning with ``meta["nonfinite"]`` (``"warn"``).
+    recording : Recording, optional
+        Stream the channels into an HDF5 file as the run goes (per-channel
+        rates, float32, compression: :class:`Recording`); the result is then
+        read lazily from the file and the run's memory does not grow with
+        ``t_end``. Default: held in memory (within ``$WORKBENCH_MEMORY_BUDGET``).
     **settings
         Settings of the backend named by ``solver`` (e.g. ``rtol=1e-8``).
 
@@ -154,9 +156,11 @@ def simulate(
     if nonfinite not in ("error", "warn"):
         raise InputError("nonfinite", f"expected 'error' or 'warn', got {nonfinite!r}")
     opts.check_system(system)
-    setup = make_setup(system, t_end, fs, params, inputs, x0, channels, meta)
-    rec = Recorder(setup)
+    if recording is not None and not isinstance(recording, Recording):
+        raise InputError("recording", f"expected a Recording(path, ...), got {recording!r}")
+    setup = make_setup(system, t_end, fs, params, inputs, x0, channels, meta, recording)
     record = opts.record_at(fs)
+    rec = Recorder(setup, recording, nonfinite)
     wall0 = time.perf_counter()
 
     def checked_progress(t_reached: float, t_final: float) -> None:  # a safe point: between chunks
@@ -169,25 +173,20 @@ def simulate(
             stats = opts.run(setup, rec, checked_progress)
     except RunFailure as f:
         partial = rec.results(record, {}, time.perf_counter() - wall0, kept=f.kept, failed=f.detail or f.message)
-        raise SolverError(f.message, float(setup.t_grid[f.kept - 1]), partial) from None
+        raise SolverError(f.message, setup.time(f.kept - 1), partial) from None
     except KeyboardInterrupt as stop:
         kept = rec.done
         partial = rec.results(record, {}, time.perf_counter() - wall0, kept=kept, failed="interrupted")
         signum = stop.signum if isinstance(stop, interrupts.Stop) else signal.SIGINT
-        raise RunInterrupted(float(setup.t_grid[kept - 1]), partial, signum) from None
-    bad = rec.first_nonfinite()
-    if bad is not None:
-        k, channel = bad
-        t_bad = float(setup.t_grid[k])
-        if nonfinite == "error":
-            message = f"output '{channel}' is not finite (NaN or inf) at t = {t_bad:.6g} s"
-            partial = rec.results(record, stats, time.perf_counter() - wall0, kept=max(k, 1), failed=message)
-            raise SolverError(message, float(setup.t_grid[max(k, 1) - 1]), partial)
-        warnings.warn(f"output '{channel}' is not finite (NaN or inf) from t = {t_bad:.6g} s", stacklevel=2)
-        res = rec.results(record, stats, time.perf_counter() - wall0)
-        res.meta["nonfinite"] = {"first_channel": channel, "first_time_s": t_bad}
-        return res
-    return rec.results(record, stats, time.perf_counter() - wall0)
+        raise RunInterrupted(setup.time(kept - 1), partial, signum) from None
+    except BaseException:
+        rec.abandon()
+        raise
+    res = rec.results(record, stats, time.perf_counter() - wall0)
+    if rec.first_bad is not None:  # nonfinite="warn"
+        k, channel = rec.first_bad
+        warnings.warn(f"output '{channel}' is not finite (NaN or inf) from t = {setup.time(k):.6g} s", stacklevel=2)
+    return res
 
 
 __all__ = [
@@ -206,11 +205,11 @@ __all__ = [
     "InputValue",
     "TableClampWarning",
     "STATS_KEYS",
-    "assemble_results",
+    "Recording",
+    "input_block",
     "input_matrix",
     "make_setup",
     "output_grid",
     "output_selection",
-    "table_clamping",
     "integrator",
 ]

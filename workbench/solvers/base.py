@@ -6,10 +6,14 @@ A run (:func:`workbench.solvers.simulate`) is
    the parameter vector, the scaled start state, the external inputs on
    the grid (value for sample k held on (t_{k−1}, t_k]) and the recorded
    output channels;
-2. a backend that integrates and writes the outputs of every sample into
-   a :class:`Recorder` (one preallocated array, time × channel);
+2. a backend that integrates and hands the outputs of every sample, block
+   by block, to a :class:`~workbench.solvers.recording.Recorder` (held in
+   memory, or streamed to a file);
 3. one :class:`~workbench.results.Results` layout, with the same metadata
    and statistics keys for every backend.
+
+The output grid and the inputs are never held whole unless the result is:
+``setup.times(k0, k1)`` and ``setup.inputs(k0, k1)`` give a block of them.
 
 A backend that fails raises :class:`RunFailure` with the number of samples
 it completed; the front turns that into a
@@ -23,7 +27,6 @@ import dataclasses
 import fnmatch
 import math
 import os
-import warnings
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 
@@ -31,26 +34,11 @@ import numpy as np
 
 from workbench.checks import is_real
 from workbench.errors import InputError, unknown_name
-from workbench.results import Results, package_versions
+from workbench.solvers.recording import Recorder, Recording
 from workbench.system import System
 
 InputValue = float | Callable[[np.ndarray], np.ndarray]
 """An external input: a constant, or a function of the time grid (s) giving the value at each sample."""
-
-STATS_KEYS = ("wall_time_s", "output_samples", "steps", "rhs_evaluations", "integrator_calls")
-"""Statistics every backend reports (``None`` where a backend cannot count one)."""
-
-
-class TableClampWarning(UserWarning):
-    """A table input left its grid during a run and was clamped to the grid's edge."""
-
-
-class RunFailure(Exception):
-    """Raised by a backend: ``kept`` output samples are complete; ``message`` says what failed."""
-
-    def __init__(self, message: str, kept: int, detail: str = ""):
-        self.message, self.kept, self.detail = message, int(kept), detail
-        super().__init__(message)
 
 
 @dataclass(frozen=True)
@@ -168,8 +156,46 @@ def output_grid(t_end: float, fs: float) -> np.ndarray:
     return np.arange(n + 1) / fs
 
 
+INPUT_BLOCK = 1 << 16
+"""Samples per block when inputs are evaluated (or checked) for a run whose result is not held in memory."""
+
+
+def input_block(system: System, inputs: Mapping[str, InputValue] | None, k0: int, k1: int, fs: float) -> np.ndarray:
+    """External inputs at output samples k0 … k1−1 of the grid k / fs, shape (nu, k1 − k0).
+
+    Column k holds on (t_{k−1}, t_k] and takes its value at the left end
+    t_{k−1} (t_0 for k = 0). A function of time is evaluated on the block's
+    left ends only, so it must be pointwise (vectorised, each value depending
+    on its own time).
+
+    Raises
+    ------
+    InputError
+        For an unknown input (the valid ones are listed), a value of the wrong
+        shape, or NaN/infinite values (naming the input and the first time).
+    """
+    n = k1 - k0
+    U = np.repeat(system.u_default[:, None], n, axis=1)
+    index = {name: i for i, name in enumerate(system.u_names)}
+    t_left = np.maximum(np.arange(k0, k1) - 1, 0) / fs
+    for name, value in (inputs or {}).items():
+        if name not in index:
+            raise unknown_name("input", name, index)
+        v = value(t_left) if callable(value) else value
+        try:
+            v = np.broadcast_to(np.asarray(v, dtype=float), (n,))
+        except (TypeError, ValueError):
+            raise InputError(name, f"expected a number or one value per output sample ({n}), got {value!r}") from None
+        bad = ~np.isfinite(v)
+        if bad.any():
+            raise InputError(name, f"input holds NaN or infinite values (first at t = {t_left[np.argmax(bad)]:.6g} s)")
+        U[index[name]] = v
+    return U
+
+
 def input_matrix(system: System, inputs: Mapping[str, InputValue] | None, t_grid: np.ndarray) -> np.ndarray:
-    """External inputs on the grid, shape (nu, n); column k holds on (t_{k−1}, t_k].
+    """External inputs on the time grid ``t_grid`` (s), shape (nu, n); column k holds on (t_{k−1}, t_k]
+    (see :func:`input_block`).
 
     Raises
     ------
@@ -177,8 +203,8 @@ def input_matrix(system: System, inputs: Mapping[str, InputValue] | None, t_grid
         For an unknown input (the valid ones are listed) or NaN/infinite values.
     """
     U = np.repeat(system.u_default[:, None], len(t_grid), axis=1)
-    index = {n: i for i, n in enumerate(system.u_names)}
-    t_left = np.concatenate([[t_grid[0]], t_grid[:-1]])  # value held on each interval: taken at its left end
+    index = {name: i for i, name in enumerate(system.u_names)}
+    t_left = np.concatenate([[t_grid[0]], t_grid[:-1]])
     for name, value in (inputs or {}).items():
         if name not in index:
             raise unknown_name("input", name, index)
@@ -223,27 +249,50 @@ def output_selection(system: System, channels: Iterable[str] | None) -> list[int
 
 @dataclass
 class RunSetup:
-    """Everything a backend needs for one run (all numbers in the solver's form: x, z scaled)."""
+    """Everything a backend needs for one run (all numbers in the solver's form: x, z scaled).
+
+    The output grid is t_k = k / fs, k = 0 … n_out − 1. ``U`` holds the inputs
+    of every sample when the result is kept in memory; a streamed run
+    evaluates them block by block (:meth:`inputs`).
+    """
 
     system: System
-    t_grid: np.ndarray
+    fs: float
+    n_out: int
     p: np.ndarray
     x0: np.ndarray
-    U: np.ndarray
+    input_values: Mapping[str, InputValue]
     y_index: list[int]
     meta: dict = field(default_factory=dict)
-
-    @property
-    def n_out(self) -> int:
-        return len(self.t_grid)
+    U: np.ndarray | None = None
 
     @property
     def dt(self) -> float:
-        return float(self.t_grid[1] - self.t_grid[0]) if len(self.t_grid) > 1 else 0.0
+        """Output step, s."""
+        return 1.0 / self.fs
+
+    @property
+    def t_end(self) -> float:
+        """End time, s."""
+        return self.time(self.n_out - 1)
+
+    def time(self, k: int) -> float:
+        """Time of output sample k, s."""
+        return float(np.float64(k) / self.fs)
+
+    def times(self, k0: int, k1: int) -> np.ndarray:
+        """Times of output samples k0 … k1−1, s."""
+        return np.arange(k0, k1) / self.fs
+
+    def inputs(self, k0: int, k1: int) -> np.ndarray:
+        """External inputs of output samples k0 … k1−1, (nu × (k1 − k0)); see :func:`input_block`."""
+        if self.U is not None:
+            return self.U[:, k0:k1]
+        return input_block(self.system, self.input_values, k0, k1, self.fs)
 
     def first_input(self) -> np.ndarray:
         """Inputs acting right after t = 0 (those of the first interval)."""
-        return self.U[:, 1] if self.n_out > 1 else self.U[:, 0]
+        return self.inputs(1, 2)[:, 0] if self.n_out > 1 else self.inputs(0, 1)[:, 0]
 
     def first_outputs(self, u0: np.ndarray | None = None) -> np.ndarray:
         """The recorded outputs at t = 0, with consistent algebraic variables."""
@@ -253,108 +302,32 @@ class RunSetup:
         return np.asarray(s.output_function(0.0, self.x0, z0, self.p, u0)).ravel()[self.y_index]
 
 
-def make_setup(system: System, t_end: float, fs: float, params, inputs, x0, channels, meta) -> RunSetup:
-    """Check the arguments of a run and build its :class:`RunSetup` (InputError naming the field)."""
+def make_setup(
+    system: System, t_end: float, fs: float, params, inputs, x0, channels, meta, recording: Recording | None = None
+) -> RunSetup:
+    """Check the arguments of a run and build its :class:`RunSetup` (InputError naming the field).
+
+    A result held in memory must fit the memory budget, and its inputs are
+    evaluated once; a streamed one (``recording``) has its inputs checked
+    block by block here, before anything runs, and evaluated again as the run goes.
+    """
     y_index = output_selection(system, channels)
-    check_result_size(sample_count(t_end, fs), len(y_index) + len(system.u_names), t_end, fs)
-    t_grid = output_grid(t_end, fs)
+    n = sample_count(t_end, fs)
+    if recording is None:
+        check_result_size(n, len(y_index) + len(system.u_names), t_end, fs)
+    else:
+        recording.check_space([system.y_names[j] for j in y_index] + list(system.u_names), n + 1, fs)
     p = system.parameters(params)
     x = system.start_state(x0, p) / system.x_scale
-    U = input_matrix(system, inputs, t_grid)
-    return RunSetup(system, t_grid, p, x, U, y_index, dict(meta or {}))
-
-
-class Recorder:
-    """The recorded outputs of a run, row k = sample k (time × channel, C order)."""
-
-    def __init__(self, setup: RunSetup):
-        self.setup = setup
-        self.Y = np.empty((setup.n_out, len(setup.y_index)))
-        self.Y[0] = setup.first_outputs()
-        self.done = 1
-        """Rows of ``Y`` written so far (the backends advance it after each chunk)."""
-
-    def first_nonfinite(self) -> tuple[int, str] | None:
-        """The first sample and channel with a NaN or infinite value among the written rows, or None."""
-        step = 65536
-        for k0 in range(0, self.done, step):
-            block = self.Y[k0 : min(self.done, k0 + step)]
-            bad = ~np.isfinite(block)
-            if bad.any():
-                row = int(np.argmax(bad.any(axis=1)))
-                col = int(np.argmax(bad[row]))
-                return k0 + row, self.setup.system.y_names[self.setup.y_index[col]]
-        return None
-
-    def results(
-        self, options: dict, stats: dict, wall: float, kept: int | None = None, failed: str | None = None
-    ) -> Results:
-        """The result of the first ``kept`` samples (all by default)."""
-        s = self.setup
-        n = s.n_out if kept is None else kept
-        return assemble_results(
-            s.system,
-            s.t_grid[:n],
-            self.Y[:n].T,
-            s.U[:, :n],
-            s.p,
-            options,
-            stats,
-            wall,
-            s.meta,
-            failed=failed,
-            y_index=s.y_index,
-        )
-
-
-def assemble_results(
-    system: System,
-    t,
-    Y,
-    U,
-    p,
-    solver: dict,
-    stats: dict,
-    wall: float,
-    meta: Mapping | None,
-    failed: str | None = None,
-    y_index=None,
-) -> Results:
-    """The one :class:`Results` layout: outputs ``y_index`` (rows of Y), all inputs, metadata and stats."""
-    y_index = range(len(system.y_names)) if y_index is None else y_index
-    data = {system.y_names[j]: Y[i] for i, j in enumerate(y_index)}
-    units = {system.y_signals[j].name: system.y_signals[j].unit for j in y_index}
-    for i, s in enumerate(system.u_signals):
-        data[s.name] = U[i]
-        units[s.name] = s.unit
-    full = {k: None for k in STATS_KEYS} | dict(stats) | {"wall_time_s": wall, "output_samples": len(t)}
-    m = {
-        "system": system.name,
-        "parameters": {
-            name: {"value": float(p[i]), "unit": s.unit}
-            for i, (name, s) in enumerate(zip(system.p_names, system.p_signals))
-        },
-        "solver": solver,
-        "stats": full,
-        "versions": package_versions(),
-    }
-    if system.derived:
-        m["derived_parameters"] = derived_values(system, p)
-    if failed:
-        m["failed"] = failed
-    clamping = table_clamping(t, data, system.clamp_outputs)
-    if clamping:
-        m["table_clamping"] = clamping
-        worst = max(clamping, key=lambda k: clamping[k]["fraction"])
-        warnings.warn(
-            f"table inputs outside their grid were clamped in {len(clamping)} channel(s); worst {worst}: "
-            f"{100 * clamping[worst]['fraction']:.3g} % of the samples ({clamping[worst]['duration_s']:.4g} s), "
-            f"by up to {clamping[worst]['max']:.4g} {units.get(worst, '')} (see Results.meta['table_clamping'])",
-            TableClampWarning,
-            stacklevel=4,
-        )
-    m.update(meta or {})
-    return Results(t, data, units, m)
+    inputs = dict(inputs or {})
+    fs = float(fs)
+    if recording is None:
+        U = input_block(system, inputs, 0, n + 1, fs)
+    else:
+        U = None
+        for k0 in range(0, n + 1, INPUT_BLOCK):
+            input_block(system, inputs, k0, min(n + 1, k0 + INPUT_BLOCK), fs)
+    return RunSetup(system, fs, n + 1, p, x, inputs, y_index, dict(meta or {}), U)
 
 
 def derived_values(system: System, p: np.ndarray) -> dict:
@@ -371,34 +344,13 @@ def derived_values(system: System, p: np.ndarray) -> dict:
     return {q: {"value": float(v), "derived_from": list(system.derived[q])} for q, v in zip(system.derived, vals)}
 
 
-def table_clamping(t, data, channels) -> dict:
-    """How long and how far each clamp monitor was active.
-
-    Returns ``{channel: {"fraction", "duration_s", "max"}}`` for the
-    channels that were ever > 0: the fraction of output samples clamped, the
-    time that represents (samples × step) and the largest distance outside
-    the grid (in the channel's unit).
-    """
-    out = {}
-    dt = (t[-1] - t[0]) / (len(t) - 1) if len(t) > 1 else 0.0
-    for name in channels:
-        if name not in data:
-            continue
-        v = data[name]
-        n = int(np.count_nonzero(v > 0.0))
-        if n:
-            out[name] = {"fraction": n / len(v), "duration_s": n * dt, "max": float(np.max(v))}
-    return out
-
-
 def evaluate_without_states(setup: RunSetup, rec: Recorder) -> dict:
     """A system with no states: its outputs are functions of time and inputs; evaluated at every sample."""
     s = setup.system
     for k in range(1, setup.n_out):
-        u = setup.U[:, k]
-        z = s.consistent_z(float(setup.t_grid[k]), setup.x0, setup.p, u)
-        rec.Y[k] = np.asarray(s.output_function(setup.t_grid[k], setup.x0, z, setup.p, u)).ravel()[setup.y_index]
-        rec.done = k + 1
+        u = setup.inputs(k, k + 1)[:, 0]
+        z = s.consistent_z(setup.time(k), setup.x0, setup.p, u)
+        rec.write(k, np.asarray(s.output_function(setup.time(k), setup.x0, z, setup.p, u)).ravel()[setup.y_index][None])
     return {"integrator_calls": 0, "steps": 0, "rhs_evaluations": 0}
 
 

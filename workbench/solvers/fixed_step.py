@@ -28,15 +28,8 @@ import casadi as ca
 import numpy as np
 
 from workbench.codegen import CompiledFunction
-from workbench.solvers.base import (
-    BackendOptions,
-    Recorder,
-    RunFailure,
-    RunSetup,
-    evaluate_without_states,
-    positive,
-    whole,
-)
+from workbench.solvers.base import BackendOptions, RunSetup, evaluate_without_states, positive, whole
+from workbench.solvers.recording import Recorder, RunFailure
 from workbench.system import System
 
 
@@ -161,8 +154,8 @@ def rk4_chunk_function(system: System, dt: float, substeps: int, n: int, y_index
 def _run(opts: RK4, setup: RunSetup, rec: Recorder, progress) -> dict:
     if not setup.system.x.numel():
         return evaluate_without_states(setup, rec)
-    system, t_grid, p, U = setup.system, setup.t_grid, setup.p, setup.U
-    fs = 1.0 / setup.dt
+    system, p = setup.system, setup.p
+    fs = setup.fs
     sub = opts.steps_per_sample(fs)
     y_index = tuple(setup.y_index)
     key = ("rk4", setup.dt, sub, opts.chunk, opts.compile, y_index)
@@ -172,33 +165,36 @@ def _run(opts: RK4, setup: RunSetup, rec: Recorder, progress) -> dict:
     )
     n_out, n = setup.n_out, opts.chunk
     nx, ny = len(system.x_names), len(y_index)
+    nu = len(system.u_names)
     Xbuf, Ybuf = np.empty(nx * n), np.empty((n, ny))
-    Uchunk = np.zeros((max(U.shape[0], 1), n), order="F")
+    Uchunk = np.zeros((max(nu, 1), n), order="F")
     x = setup.x0
     k = 1
     while k < n_out:
         m = min(n, n_out - k)
-        if U.shape[0]:
-            Uchunk[:, :m] = U[:, k : k + m]
-            Uchunk[:, m:] = U[:, [k + m - 1]]
-        target = rec.Y[k : k + m] if m == n else Ybuf  # a block of rows is one chunk's (ny × n) column-major
-        runner(x, t_grid[k - 1], p, Uchunk, out=[Xbuf, target])
-        if m < n:
-            rec.Y[k : k + m] = Ybuf[:m]
+        if nu:
+            Uchunk[:, :m] = setup.inputs(k, k + m)
+            Uchunk[:, m:] = Uchunk[:, [m - 1]]
+        target = rec.buffer(k, m)
+        direct = m == n and target.flags.c_contiguous  # a block of rows is one chunk's (ny × n) column-major
+        runner(x, setup.time(k - 1), p, Uchunk, out=[Xbuf, target if direct else Ybuf])
+        if not direct:
+            target[...] = Ybuf[:m]
         X = Xbuf.reshape((nx, n), order="F")[:, :m]
         bad = ~np.all(np.isfinite(X), axis=0)
         if bad.any():
             kept = k + int(np.argmax(bad))
+            rec.commit(k, kept - k)
             raise RunFailure(
-                f"fixed-step RK4 produced non-finite states at t = {t_grid[kept]:.6g} s "
+                f"fixed-step RK4 produced non-finite states at t = {setup.time(kept):.6g} s "
                 f"(step h = {1 / (fs * sub):.3g} s too large, or the model diverges)",
                 kept,
             )
+        rec.commit(k, m)
         x = X[:, -1].copy()
         k += m
-        rec.done = k
         if progress is not None:
-            progress(float(t_grid[k - 1]), float(t_grid[-1]))
+            progress(setup.time(k - 1), setup.t_end)
     return {
         "integrator_calls": -(-(n_out - 1) // n),
         "steps": (n_out - 1) * sub,

@@ -30,8 +30,9 @@ import numpy as np
 
 from workbench.codegen import CompiledFunction
 from workbench.errors import InputError
-from workbench.solvers.base import BackendOptions, Recorder, RunFailure, RunSetup, positive, whole
+from workbench.solvers.base import BackendOptions, RunSetup, positive, whole
 from workbench.solvers.fixed_step import RK4, ode_functions, rk4_steps
+from workbench.solvers.recording import Recorder, RunFailure
 from workbench.solvers.sundials import CVODES, IDAS, AdaptiveOptions, integrator
 from workbench.system import System
 
@@ -109,7 +110,7 @@ class Sampled(BackendOptions):
 
     def run(self, setup: RunSetup, rec: Recorder, progress) -> dict:
         lay = SampledLayout(setup.system)
-        fs = 1.0 / setup.dt
+        fs = setup.fs
         m = fs / self.rate
         if abs(m - round(m)) > 1e-9 or round(m) < 1:
             raise InputError(
@@ -127,7 +128,7 @@ class Sampled(BackendOptions):
         n_out = setup.n_out - 1
         if n_out % m:
             raise InputError(
-                "t_end", f"must be a whole number of control periods (1/{self.rate:g} s), got {setup.t_grid[-1]!r} s"
+                "t_end", f"must be a whole number of control periods (1/{self.rate:g} s), got {setup.t_end!r} s"
             )
         if isinstance(self.inner, RK4):
             return _run_compiled(self, lay, setup, rec, m, progress)
@@ -249,8 +250,8 @@ def _initial(setup: RunSetup, lay: SampledLayout) -> np.ndarray:
 
 
 def _run_compiled(opts: Sampled, lay: SampledLayout, setup: RunSetup, rec: Recorder, m: int, progress) -> dict:
-    system, t_grid, p, U = setup.system, setup.t_grid, setup.p, setup.U
-    fs, Ts = 1.0 / setup.dt, 1.0 / opts.rate
+    system, p = setup.system, setup.p
+    fs, Ts = setup.fs, 1.0 / opts.rate
     inner = opts.inner
     assert isinstance(inner, RK4)
     sub = inner.steps_per_sample(fs)
@@ -271,7 +272,6 @@ def _run_compiled(opts: Sampled, lay: SampledLayout, setup: RunSetup, rec: Recor
     stepper = system.cached(key, build)
     pending = _initial(setup, lay)
     x = setup.x0
-    ext = U[lay.iu_ext]
     n_periods = (setup.n_out - 1) // m
     ny = len(y_index)
     Xbuf = np.empty(len(x) * m * npc)
@@ -282,22 +282,22 @@ def _run_compiled(opts: Sampled, lay: SampledLayout, setup: RunSetup, rec: Recor
         n = min(npc, n_periods - k)
         cols = slice(1 + k * m, 1 + (k + n) * m)
         if len(lay.iu_ext):
-            Uc[:, : n * m] = ext[:, cols]
-            Uc[:, n * m :] = ext[:, [cols.stop - 1]]
-        tk = t_grid[k * m] + Ts * np.arange(npc)
+            Uc[:, : n * m] = setup.inputs(cols.start, cols.stop)[lay.iu_ext]
+            Uc[:, n * m :] = Uc[:, [n * m - 1]]
+        tk = setup.time(k * m) + Ts * np.arange(npc)
         xn, pn = np.empty(len(x)), np.empty(len(pending))
         stepper(x, pending, tk, p, Uc, out=[xn, pn, Xbuf, Ybuf])
-        rec.Y[cols] = Ybuf[: n * m]
         Xc = Xbuf.reshape((len(x), -1), order="F")[:, : n * m]
         bad = ~np.all(np.isfinite(Xc), axis=0)
+        good = int(np.argmax(bad)) if bad.any() else n * m
+        rec.write(cols.start, Ybuf[:good])
         if bad.any():
-            kept = cols.start + int(np.argmax(bad))
-            raise RunFailure(f"sampled RK4 run produced non-finite states at t = {t_grid[kept]:.6g} s", kept)
-        rec.done = cols.stop
+            kept = cols.start + good
+            raise RunFailure(f"sampled RK4 run produced non-finite states at t = {setup.time(kept):.6g} s", kept)
         x, pending = xn, pn  # (after a last, partly padded call these are not used)
         k += n
         if progress is not None:
-            progress(float(t_grid[k * m]), float(t_grid[-1]))
+            progress(setup.time(k * m), setup.t_end)
     return {
         "control_periods": n_periods,
         "steps": (setup.n_out - 1) * sub,
@@ -309,7 +309,7 @@ def _run_compiled(opts: Sampled, lay: SampledLayout, setup: RunSetup, rec: Recor
 
 def _run_reference(opts: Sampled, lay: SampledLayout, setup: RunSetup, rec: Recorder, m: int, progress) -> dict:
     """The slow reference: one adaptive integrator call per control period, in Python."""
-    system, t_grid, p, U = setup.system, setup.t_grid, setup.p, setup.U
+    system, p = setup.system, setup.p
     Ts, inner = 1.0 / opts.rate, opts.inner
     assert isinstance(inner, AdaptiveOptions)
     f_ode, y_fun, cmd_fun = sampled_functions(system, lay, setup.y_index)
@@ -328,14 +328,15 @@ def _run_reference(opts: Sampled, lay: SampledLayout, setup: RunSetup, rec: Reco
     n_periods = (setup.n_out - 1) // m
     steps = rhs = 0
     for k in range(n_periods):
-        tk = t_grid[k * m]
+        tk = setup.time(k * m)
         cols = slice(1 + k * m, 1 + (k + 1) * m)
-        u0 = U[:, cols.start].copy()
+        U = setup.inputs(cols.start, cols.stop)
+        u0 = U[:, 0].copy()
         u0[lay.iu_hold] = pending
         cmd = np.asarray(cmd_fun(tk, x, p, u0)).ravel()
         x_digital = x + Ts * (1 - lay.mask) * np.asarray(f_ode(tk, x, p, u0)).ravel()
         held = pending if opts.delay == 1 else cmd
-        Uk = U[:, cols].copy()
+        Uk = U.copy()
         Uk[lay.iu_hold] = held[:, None]
         try:
             X = np.asarray(integ(x0=x, p=np.concatenate([p, [tk]]), u=Uk)["xf"])
@@ -349,9 +350,8 @@ def _run_reference(opts: Sampled, lay: SampledLayout, setup: RunSetup, rec: Reco
         steps += st.get("nsteps", 0)
         rhs += st.get("nfevals", 0)
         X[:, -1] = lay.mask * X[:, -1] + (1 - lay.mask) * x_digital
-        rec.Y[cols] = np.asarray(y_map(t_grid[cols][None, :], X, p, Uk)).T
-        rec.done = cols.stop
+        rec.write(cols.start, np.asarray(y_map(setup.times(cols.start, cols.stop)[None, :], X, p, Uk)).T)
         x, pending = X[:, -1], cmd
         if progress is not None:
-            progress(float(t_grid[cols.stop - 1]), float(t_grid[-1]))
+            progress(setup.time(cols.stop - 1), setup.t_end)
     return {"control_periods": n_periods, "integrator_calls": n_periods, "steps": steps, "rhs_evaluations": rhs}

@@ -25,16 +25,8 @@ import casadi as ca
 import numpy as np
 
 from workbench.errors import InputError
-from workbench.solvers.base import (
-    BackendOptions,
-    Recorder,
-    RunFailure,
-    RunSetup,
-    evaluate_without_states,
-    first_line,
-    positive,
-    whole,
-)
+from workbench.solvers.base import BackendOptions, RunSetup, evaluate_without_states, first_line, positive, whole
+from workbench.solvers.recording import Recorder, RunFailure
 from workbench.system import System
 
 
@@ -204,10 +196,10 @@ class ChunkRunner:
 def _run(opts: AdaptiveOptions, setup: RunSetup, rec: Recorder, progress) -> dict:
     if not setup.system.x.numel():
         return evaluate_without_states(setup, rec)
-    system, t_grid, p = setup.system, setup.t_grid, setup.p
+    system, p = setup.system, setup.p
     key = ("sundials", opts.name, opts.rtol, opts.atol, opts.max_step, opts.max_num_steps)
     runner = system.cached(key, lambda: ChunkRunner(system, opts))
-    U, dt, y_index = setup.U, setup.dt, tuple(setup.y_index)
+    dt, y_index = setup.dt, tuple(setup.y_index)
     x = setup.x0
     z = system.consistent_z(0.0, x, p, setup.first_input())
     stats = {"integrator_calls": 0, "steps": 0, "rhs_evaluations": 0, "chunk_retries": 0}
@@ -215,21 +207,21 @@ def _run(opts: AdaptiveOptions, setup: RunSetup, rec: Recorder, progress) -> dic
     chunk = opts.chunk
     while k < setup.n_out:
         n = min(chunk, setup.n_out - k)
-        t0 = t_grid[k - 1]
+        t0 = setup.time(k - 1)
+        Uk = setup.inputs(k, k + n)
         try:
-            xf, zf = runner.step(n, x, z, p, t0, U[:, k : k + n], dt)
+            xf, zf = runner.step(n, x, z, p, t0, Uk, dt)
         except RuntimeError as e:
             if n > 1:  # retry in shorter chunks: keeps every sample up to the failing one
                 chunk = max(1, n // 8)
                 stats["chunk_retries"] += 1
                 continue
             raise RunFailure(
-                f"{opts.name.upper()} failed between t = {t0:.6g} s and {t_grid[k + n - 1]:.6g} s: {first_line(e)}",
+                f"{opts.name.upper()} failed between t = {t0:.6g} s and {setup.time(k + n - 1):.6g} s: {first_line(e)}",
                 k,
                 str(e),
             ) from e
-        rec.Y[k : k + n] = runner.outputs(n, t_grid[k : k + n], xf, zf, p, U[:, k : k + n], y_index)
-        rec.done = k + n
+        rec.write(k, runner.outputs(n, setup.times(k, k + n), xf, zf, p, Uk, y_index))
         x, z = xf[:, -1], zf[:, -1]
         st = runner.last_stats()
         stats["integrator_calls"] += 1
@@ -237,5 +229,5 @@ def _run(opts: AdaptiveOptions, setup: RunSetup, rec: Recorder, progress) -> dic
         stats["rhs_evaluations"] += st.get("nfevals", 0)
         k += n
         if progress is not None:
-            progress(float(t_grid[k - 1]), float(t_grid[-1]))
+            progress(setup.time(k - 1), setup.t_end)
     return stats

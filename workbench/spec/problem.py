@@ -17,7 +17,7 @@ import numpy as np
 
 from workbench.errors import InputError
 from workbench.results import Results
-from workbench.solvers import BackendOptions, simulate
+from workbench.solvers import BackendOptions, Recording, simulate
 from workbench.spec.load import INTEGRATORS, Spec, grid_problems, read_spec
 from workbench.units import rad_s_to_rpm, same_dimension
 
@@ -108,8 +108,10 @@ class SpecProblem:
         solver: BackendOptions | None = None,
         params: dict | None = None,
         progress: Callable[[float, float], None] | None = None,
+        recording: Recording | None = None,
     ) -> Results:
-        """Simulate one case with the spec's scenario, parameters and channels (``params`` add overrides)."""
+        """Simulate one case with the spec's scenario, parameters and channels (``params`` add overrides);
+        ``recording`` streams the channels to a file as the run goes."""
         case = self.cases[0] if case is None else case
         if case not in self.spec.cases:
             raise InputError("case", f"unknown case '{case}' of {self.name}; valid cases are: {', '.join(self.cases)}")
@@ -125,6 +127,7 @@ class SpecProblem:
             channels=c.channels,
             progress=progress,
             meta={"spec": str(self.spec.path), "case": c.name, "title": self.spec.title},
+            recording=recording,
         )
 
     def summary(self, runs: dict[str, Results]) -> dict:

@@ -1,0 +1,152 @@
+"""Streamed results: the anti-alias decimation, runs written to HDF5 as they go, lazy reading, bounded memory."""
+
+import tracemalloc
+
+import h5py
+import numpy as np
+import pytest
+
+from workbench import InputError, Results, SolverError, System, simulate
+from workbench.components.mechanics import Inertia, TorqueActuator
+from workbench.components.shaft import Shaft
+from workbench.decimation import ATTENUATION_DB, Decimator, anti_alias_taps
+from workbench.result_file import STREAM_FORMAT
+from workbench.solvers import RK4, Recording
+
+
+def one_shot_decimation(x: np.ndarray, q: int) -> np.ndarray:
+    """Independent reference: full convolution of the edge-padded signal, centred, every q-th sample."""
+    h = anti_alias_taps(q)
+    M = (len(h) - 1) // 2
+    padded = np.concatenate([np.full(M, x[0]), x, np.full(M, x[-1])])
+    y = np.convolve(padded, h, mode="valid")  # y[i] is centred on x[i]
+    return y[::q]
+
+
+@pytest.mark.parametrize("q", [2, 5, 16])
+def test_streaming_decimation_equals_the_one_shot_filter_for_any_blocks(q):
+    rng = np.random.default_rng(q)
+    x = rng.standard_normal(5000)
+    dec = Decimator(q, 1)
+    out, k = [], 0
+    for m in rng.integers(1, 700, size=100):
+        out.append(dec.push(x[k : k + m, None]))
+        k += m
+        if k >= len(x):
+            break
+    out.append(dec.push(x[k:, None]))
+    out.append(dec.finish())
+    y = np.concatenate(out)[:, 0]
+    ref = one_shot_decimation(x, q)
+    assert len(y) == Decimator.stored_length(len(x), q) == len(ref)
+    np.testing.assert_allclose(y, ref, rtol=0, atol=1e-12)
+
+
+def test_decimation_passes_the_pass_band_without_delay_and_stops_what_would_alias():
+    fs, q = 16000.0, 16  # to 1 kHz: new Nyquist 500 Hz
+    t = np.arange(160000) / fs
+    inside = np.sin(2 * np.pi * 300.0 * t + 0.3)  # 0.6 of the new Nyquist frequency: pass band
+    alias = np.sin(2 * np.pi * 1650.0 * t)  # would fold onto 350 Hz
+    dec = Decimator(q, 2)
+    y = np.concatenate([dec.push(np.column_stack([inside, alias])[i : i + 3000]) for i in range(0, len(t), 3000)])
+    y = np.concatenate([y, dec.finish()])
+    mid = slice(200, -200)  # away from the held ends
+    np.testing.assert_allclose(y[mid, 0], inside[::q][mid], atol=1e-3)  # amplitude and phase: no delay
+    assert np.max(np.abs(y[mid, 1])) < 10 ** (-ATTENUATION_DB / 20) * 1.5
+
+
+def two_inertia(k=1e4):
+    """Motor inertia driving a load through a shaft (first mode sqrt(k (1/J1 + 1/J2)))."""
+    return System(
+        [
+            Inertia("m", 0.01, angle_scale=1, speed_scale=1),
+            Inertia("l", 0.02, angle_scale=1, speed_scale=1),
+            Shaft("shaft", k, 0.05),
+            TorqueActuator("motor"),
+        ],
+        [("motor.flange", "m.flange"), ("m.flange", "shaft.a"), ("shaft.b", "l.flange")],
+        external=["motor.torque_ref"],
+        name="two-inertia",
+    )
+
+
+TORQUE = {"motor.torque_ref": lambda t: np.sin(40.0 * t) + (t > 0.1)}
+
+
+def test_a_streamed_run_is_the_in_memory_run_and_is_read_lazily(tmp_path):
+    sys_ = two_inertia()
+    opts = RK4(max_step=1e-4, chunk=333)
+    mem = simulate(sys_, 1.0, 2000.0, solver=opts, inputs=TORQUE)
+    path = tmp_path / "run.h5"
+    res = simulate(sys_, 1.0, 2000.0, solver=opts, inputs=TORQUE, recording=Recording(path, group="a", chunk=100))
+    assert res.files is not None and len(res.files._cache) == 0  # nothing read yet
+    with h5py.File(path) as f:
+        assert f["a"].attrs["format"] == STREAM_FORMAT
+    np.testing.assert_array_equal(res.t, mem.t)
+    assert res.channels == mem.channels
+    for c in mem.channels:
+        np.testing.assert_array_equal(res[c], mem[c])  # float64: the same numbers
+        assert res.units[c] == mem.units[c]
+    assert res.meta["stats"]["output_samples"] == len(mem.t)
+    # a slice reads only its part; a window stays lazy
+    t, v = res.slice("l.speed", 0.25, 0.5)
+    np.testing.assert_array_equal(v, mem["l.speed"][(mem.t >= 0.25) & (mem.t <= 0.5)])
+    w = res.window(0.25, 0.5)
+    np.testing.assert_array_equal(w.t, mem.window(0.25, 0.5).t)
+    np.testing.assert_array_equal(w["m.speed"], mem.window(0.25, 0.5)["m.speed"])
+    # saved elsewhere (a copy in blocks) and loaded again
+    again = Results.load(res.save(tmp_path / "copy.h5", group="b"), "b")
+    np.testing.assert_array_equal(again["shaft.twist"], mem["shaft.twist"])
+
+
+def test_rates_and_float32_storage(tmp_path):
+    sys_ = two_inertia()
+    opts = RK4(max_step=1e-4)
+    mem = simulate(sys_, 2.0, 8000.0, solver=opts, inputs=TORQUE)
+    rec = Recording(tmp_path / "r.h5", rates={"*": 1000.0, "l.speed": 8000.0}, dtype="float32")
+    res = simulate(sys_, 2.0, 8000.0, solver=opts, inputs=TORQUE, recording=rec)
+    np.testing.assert_array_equal(res.time("l.speed"), mem.t)  # the last pattern wins
+    np.testing.assert_allclose(res["l.speed"], mem["l.speed"], rtol=2**-23, atol=1e-30)
+    np.testing.assert_array_equal(res.time("m.speed"), mem.t[::8])
+    np.testing.assert_allclose(res["m.speed"], one_shot_decimation(mem["m.speed"], 8), rtol=1e-6, atol=1e-7)
+    assert res.at("m.speed", 1.0) == pytest.approx(np.interp(1.0, mem.t[::8], res["m.speed"]))
+    with pytest.raises(InputError, match="stored at 1000 Hz"):
+        res.to_csv(tmp_path / "mixed.csv")
+
+
+def test_recording_settings_are_checked_before_the_run(tmp_path):
+    sys_ = two_inertia()
+    with pytest.raises(InputError, match="matches no recorded channel"):
+        simulate(sys_, 0.1, 1000.0, solver="rk4", recording=Recording(tmp_path / "x.h5", rates={"nothing.*": 100.0}))
+    with pytest.raises(InputError, match="whole number"):
+        simulate(sys_, 0.1, 1000.0, solver="rk4", recording=Recording(tmp_path / "x.h5", rates={"*": 300.0}))
+    with pytest.raises(InputError, match="dtype"):
+        Recording(tmp_path / "x.h5", dtype="float16")
+    with pytest.raises(InputError, match="rates"):
+        Recording(tmp_path / "x.h5", rates={"*": -1.0})
+
+
+def test_a_failed_streamed_run_keeps_the_samples_before_the_failure(tmp_path):
+    sys_ = two_inertia(k=1e9)  # RK4 at this step is unstable for the shaft mode: the run diverges
+    rec = Recording(tmp_path / "f.h5", group="case")
+    with pytest.raises(SolverError) as err:
+        simulate(sys_, 1.0, 1000.0, solver=RK4(chunk=50), inputs=TORQUE, recording=rec)
+    part = err.value.partial
+    assert part.files is not None and 1 < len(part.t) < 1001
+    assert np.all(np.isfinite(part["m.speed"]))
+    assert part.t[-1] == pytest.approx(err.value.t_reached)
+    assert "failed" in Results.load(tmp_path / "f.h5", "case").meta
+
+
+def test_memory_of_a_streamed_run_does_not_grow_with_its_length(tmp_path):
+    sys_ = two_inertia()
+    n = 400_000  # 9 channels x 400k samples: 29 MB if held
+    opts = RK4(max_step=1e-4, chunk=4000)
+    simulate(sys_, 0.01, 10000.0, solver=opts, recording=Recording(tmp_path / "w.h5"))  # build outside
+    tracemalloc.start()
+    res = simulate(sys_, n / 10000.0, 10000.0, solver=opts, recording=Recording(tmp_path / "m.h5", chunk=4096))
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    held = 8 * n * len(res.channels)
+    assert peak < 0.15 * held, (peak, held)
+    assert len(res["l.speed"]) == n + 1

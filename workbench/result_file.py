@@ -1,0 +1,305 @@
+"""Result files written while a run goes, and read back lazily.
+
+Layout of a streamed run (format :data:`STREAM_FORMAT`), one HDF5 group per run:
+
+* group attributes ``format``, ``meta`` (JSON), ``channels`` (JSON list, the
+  channel order), ``fs_Hz`` (the run's output rate) and ``samples`` (output
+  samples of the run, t = 0 … t_end);
+* ``channels/<name>``: one chunked, compressed, resizable 1-D dataset per
+  channel (``/`` in a name stored as ``|``) with attributes ``name``, ``unit``,
+  ``first_index`` and ``step``: stored sample k is the run's output sample
+  ``first_index + k · step``, at the time ``(first_index + k · step) / fs_Hz``
+  (the time is not stored, it is exact). A channel stored at a lower rate has
+  ``step`` = the decimation factor and was filtered
+  (:mod:`workbench.decimation`); ``float32`` storage is a dataset dtype.
+
+:class:`ResultWriter` appends blocks of rows as the run delivers them, so a
+run's memory is bounded by its block size, not by its length.
+:class:`FileChannels` is the read side: a mapping that loads a channel when it
+is asked for (and only the index range of a window), keeping a few recently
+used channels in a bounded cache.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import OrderedDict
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from workbench.decimation import Decimator
+from workbench.errors import InputError, unknown_name
+
+STREAM_FORMAT = "drivetrain-workbench results 2"
+"""Format attribute of a streamed result group (time defined by index grids)."""
+
+CACHE_BYTES = 256 * 2**20
+"""Bytes of recently read channels a lazily read result keeps in memory."""
+
+COMPRESSIONS = ("gzip", "lzf", "none")
+"""Dataset compressions a recording may use."""
+
+
+def dataset_name(channel: str) -> str:
+    """The HDF5 dataset name of a channel (``/`` would make a subgroup)."""
+    return channel.replace("/", "|")
+
+
+@dataclass(frozen=True)
+class Grid:
+    """Where a stored channel's samples sit on the run's output grid: indices first, first+step, … (length)."""
+
+    first: int
+    step: int
+    length: int
+
+    def times(self, fs: float) -> np.ndarray:
+        """The stored samples' times, s (index / fs, exact as the run's own grid)."""
+        return np.arange(self.first, self.first + self.step * self.length, self.step)[: self.length] / fs
+
+    def index_range(self, i0: int, i1: int) -> tuple[int, int]:
+        """Stored samples k0 <= k < k1 whose run index lies in [i0, i1)."""
+        k0 = max(0, -(-(i0 - self.first) // self.step))
+        k1 = min(self.length, max(0, -(-(i1 - self.first) // self.step)))
+        return k0, max(k0, k1)
+
+
+class ResultWriter:
+    """Append a run's channels to one group of an HDF5 file as the run goes (module docstring).
+
+    Parameters
+    ----------
+    path, group
+        File and group (``None``: the file's root; an existing group of that
+        name is replaced, other groups are kept).
+    channels : list of (name, unit)
+        The channels in the order of the columns :meth:`append` receives.
+    fs : float
+        The run's output rate, Hz.
+    steps : dict
+        Channel name → decimation factor (whole number >= 1; default 1).
+    dtype : str
+        ``"float64"`` or ``"float32"`` storage.
+    chunk : int
+        Samples per HDF5 chunk.
+    compression : str
+        One of :data:`COMPRESSIONS`.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        group: str | None,
+        channels: Sequence[tuple[str, str]],
+        fs: float,
+        steps: Mapping[str, int] | None = None,
+        dtype: str = "float64",
+        chunk: int = 16384,
+        compression: str = "gzip",
+    ):
+        import h5py
+
+        self.path, self.group, self.fs = Path(path), group, float(fs)
+        self.names = [n for n, _ in channels]
+        steps = dict(steps or {})
+        self.file = h5py.File(self.path, "a")
+        root = self.file
+        if group:
+            if group in root:
+                del root[group]
+            self.g = root.create_group(group)
+        else:
+            for key in list(root):
+                del root[key]
+            for key in list(root.attrs):
+                del root.attrs[key]
+            self.g = root
+        self.g.attrs["format"] = STREAM_FORMAT
+        self.g.attrs["channels"] = json.dumps(self.names)
+        self.g.attrs["fs_Hz"] = self.fs
+        self.g.attrs["samples"] = 0
+        self.g.attrs["meta"] = "{}"
+        chans = self.g.create_group("channels")
+        opts: dict = {
+            "gzip": {"compression": "gzip", "compression_opts": 1, "shuffle": True},
+            "lzf": {"compression": "lzf", "shuffle": True},
+            "none": {},
+        }[compression]
+        self.datasets = []
+        by_step: dict[int, list[int]] = {}
+        for col, (name, unit) in enumerate(channels):
+            q = int(steps.get(name, 1))
+            d = chans.create_dataset(
+                dataset_name(name), shape=(0,), maxshape=(None,), dtype=dtype, chunks=(chunk,), **opts
+            )
+            d.attrs["name"], d.attrs["unit"], d.attrs["first_index"], d.attrs["step"] = name, unit, 0, q
+            self.datasets.append(d)
+            by_step.setdefault(q, []).append(col)
+        self.groups = [(np.array(cols), Decimator(q, len(cols))) for q, cols in sorted(by_step.items())]
+        self.samples = 0
+
+    def append(self, rows: np.ndarray) -> None:
+        """Write the next output samples (rows × channels, in the channel order)."""
+        rows = np.asarray(rows)
+        for cols, dec in self.groups:
+            self._write(cols, dec.push(rows[:, cols]))
+        self.samples += len(rows)
+
+    def _write(self, cols: np.ndarray, block: np.ndarray) -> None:
+        if not len(block):
+            return
+        for j, col in enumerate(cols):
+            d = self.datasets[col]
+            n = d.shape[0]
+            d.resize((n + len(block),))
+            d[n:] = block[:, j]
+
+    def close(self, meta: Mapping) -> None:
+        """Flush the filters' last samples, write the metadata and close the file."""
+        from workbench.results import json_default
+
+        try:
+            for cols, dec in self.groups:
+                self._write(cols, dec.finish())
+            self.g.attrs["samples"] = self.samples
+            self.g.attrs["meta"] = json.dumps(dict(meta), default=json_default)
+        finally:
+            self.file.close()
+
+    def abandon(self) -> None:
+        """Close the file without finishing (a run that raised past the recorder)."""
+        try:
+            self.file.close()
+        except Exception:  # pragma: no cover - closing after an HDF5 error
+            pass
+
+
+def copy_run(files: FileChannels, path: Path, group: str | None, meta: Mapping) -> Path:
+    """Write the channels of ``files`` (within its window, as stored: decimated channels stay so) into
+    ``group`` of ``path`` in blocks, so memory stays bounded; returns the path."""
+    same = path.resolve() == files.path.resolve() and group == files.group
+    if same and files.window == (0, files.samples):
+        return path  # it is that run already
+    if same:
+        raise InputError("path", f"cannot write a window of {path} [{group}] over itself; save it elsewhere")
+    names = list(files)
+    writer = ResultWriter(path, group, [(n, files.units.get(n, "")) for n in names], files.fs)
+    try:
+        for n, d in zip(names, writer.datasets):
+            g = files.grid(n)
+            d.attrs["first_index"], d.attrs["step"] = g.first - files.window[0], g.step
+            for k0 in range(0, g.length, COPY_BLOCK):
+                v = files.read(n, k0, k0 + COPY_BLOCK)
+                m = d.shape[0]
+                d.resize((m + len(v),))
+                d[m:] = v
+        writer.groups = []  # the samples are stored as they were: nothing to filter
+        writer.samples = files.window[1] - files.window[0]
+    except BaseException:
+        writer.abandon()
+        raise
+    writer.close(meta)
+    return path
+
+
+COPY_BLOCK = 1 << 20
+"""Samples per block when a stored run is copied."""
+
+
+class FileChannels(Mapping):
+    """The channels of one stored run, read from the file when asked for (module docstring).
+
+    ``window`` (run indices [i0, i1)) restricts every channel to that part of
+    the run; only that part is read.
+    """
+
+    def __init__(self, path: Path, group: str | None, window: tuple[int, int] | None = None):
+        import h5py
+
+        self.path, self.group = Path(path), group
+        with h5py.File(self.path, "r") as root:
+            g = root[group] if group else root
+            self.fs = float(g.attrs["fs_Hz"])
+            self.samples = int(g.attrs["samples"])
+            order = json.loads(g.attrs["channels"])
+            stored = {str(d.attrs["name"]): d for d in g["channels"].values()}
+            missing = [n for n in order if n not in stored]
+            if missing:
+                raise InputError(str(path), f"result group lists channels it does not hold: {missing[:5]}")
+            self.units = {n: str(stored[n].attrs["unit"]) for n in order}
+            self.grids = {
+                n: Grid(int(stored[n].attrs["first_index"]), int(stored[n].attrs["step"]), int(stored[n].shape[0]))
+                for n in order
+            }
+            self.dtypes = {n: stored[n].dtype for n in order}
+            self.meta = json.loads(g.attrs["meta"])
+        self.order = order
+        self.window = (0, self.samples) if window is None else window
+        self._cache: OrderedDict[str, np.ndarray] = OrderedDict()
+
+    def windowed(self, i0: int, i1: int) -> FileChannels:
+        """The same channels restricted to run indices [i0, i1) (clipped to the present window)."""
+        out = FileChannels.__new__(FileChannels)
+        out.__dict__.update(self.__dict__)
+        out.window = (max(i0, self.window[0]), min(i1, self.window[1]))
+        out._cache = OrderedDict()
+        return out
+
+    def grid(self, name: str) -> Grid:
+        """The channel's index grid inside the window."""
+        g = self.grids[name]
+        k0, k1 = g.index_range(*self.window)
+        return Grid(g.first + k0 * g.step, g.step, k1 - k0)
+
+    def times(self, name: str) -> np.ndarray:
+        """Times of the channel's stored samples in the window, s."""
+        return self.grid(name).times(self.fs)
+
+    def read(self, name: str, k0: int | None = None, k1: int | None = None) -> np.ndarray:
+        """Stored samples k0 … k1 of the channel *within the window* (float64), read from the file."""
+        import h5py
+
+        g = self.grids[name]
+        w0, w1 = g.index_range(*self.window)
+        a = w0 if k0 is None else w0 + k0
+        b = w1 if k1 is None else min(w1, w0 + k1)
+        with h5py.File(self.path, "r") as root:
+            grp = root[self.group] if self.group else root
+            return np.asarray(grp["channels"][dataset_name(name)][a:b], dtype=float)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name not in self.grids:
+            raise KeyError(name)
+        if name in self._cache:
+            self._cache.move_to_end(name)
+            return self._cache[name]
+        v = self.read(name)
+        v.setflags(write=False)  # a cached channel is shared by every caller
+        self._cache[name] = v
+        while sum(a.nbytes for a in self._cache.values()) > CACHE_BYTES and len(self._cache) > 1:
+            self._cache.popitem(last=False)
+        return v
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.order)
+
+    def __len__(self) -> int:
+        return len(self.order)
+
+    def nbytes(self) -> int:
+        """Bytes the channels take when loaded as float64 (nothing is read)."""
+        return sum(8 * self.grid(n).length for n in self.order)
+
+
+def stream_group(path: Path, group: str | None) -> bool:
+    """Whether ``group`` of the HDF5 file holds a streamed run (:data:`STREAM_FORMAT`)."""
+    import h5py
+
+    with h5py.File(path, "r") as root:
+        if group is not None and group not in root:
+            raise unknown_name("result group", group, list(root))
+        g = root[group] if group else root
+        return g.attrs.get("format") == STREAM_FORMAT

@@ -1,0 +1,348 @@
+"""Where a run's outputs go: held in memory, or streamed to an HDF5 file as the run goes.
+
+Every backend hands the :class:`Recorder` its output samples block by block, in
+order (``buffer`` + ``commit``, or ``write``). The recorder
+
+* checks each block for NaN/inf (``nonfinite="error"`` stops the run at the
+  first bad sample with the samples before it kept; ``"warn"`` records where),
+* counts how long and how far the table-clamping monitors were active,
+* adds the external inputs of those samples, and
+* passes the rows to its sink: memory (one preallocated array, the default),
+  or a :class:`~workbench.result_file.ResultWriter` when the run was given a
+  :class:`Recording` (then a run's memory is bounded by the block size, not by
+  its length, and the result is read back lazily from the file).
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import math
+import warnings
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from workbench.errors import InputError
+from workbench.result_file import COMPRESSIONS, ResultWriter
+from workbench.results import Results, package_versions
+from workbench.system import System
+
+DTYPES = ("float64", "float32")
+"""Storage types a recording may use."""
+
+
+class TableClampWarning(UserWarning):
+    """A table input left its grid during a run and was clamped to the grid's edge."""
+
+
+class RunFailure(Exception):
+    """Raised by a backend: ``kept`` output samples are complete; ``message`` says what failed."""
+
+    def __init__(self, message: str, kept: int, detail: str = ""):
+        self.message, self.kept, self.detail = message, int(kept), detail
+        super().__init__(message)
+
+
+@dataclass(frozen=True)
+class Recording:
+    """Stream a run's channels into a file as it goes (``simulate(..., recording=Recording(path))``).
+
+    Attributes
+    ----------
+    path : str or Path
+        HDF5 file. With ``group`` the run goes into that group and the file's
+        other groups are kept; without, the file is replaced.
+    group : str, optional
+        Group of the file (e.g. the case's name).
+    rates : dict
+        Shell pattern of channel names → stored rate, Hz. A channel stored
+        below the run's output rate ``fs`` is filtered and decimated
+        (:mod:`workbench.decimation`); ``fs / rate`` must be a whole number.
+        Where several patterns match a channel the last one given wins, so
+        ``{"*": 1000, "carrier.torque": 16000}`` keeps one channel at 16 kHz.
+        A pattern that matches no recorded channel is an error.
+    dtype : str
+        ``"float64"`` (default) or ``"float32"`` storage (about 7 significant digits).
+    compression : str
+        ``"gzip"`` (level 1, default), ``"lzf"`` (faster, larger) or ``"none"``.
+    chunk : int
+        Samples per HDF5 chunk of a channel.
+    """
+
+    path: str | Path
+    group: str | None = None
+    rates: Mapping[str, float] = field(default_factory=dict)
+    dtype: str = "float64"
+    compression: str = "gzip"
+    chunk: int = 16384
+
+    def __post_init__(self):
+        if self.dtype not in DTYPES:
+            raise InputError("dtype", f"expected one of {', '.join(DTYPES)}, got {self.dtype!r}")
+        if self.compression not in COMPRESSIONS:
+            raise InputError("compression", f"expected one of {', '.join(COMPRESSIONS)}, got {self.compression!r}")
+        if not (isinstance(self.chunk, int) and not isinstance(self.chunk, bool) and self.chunk >= 1):
+            raise InputError("chunk", f"expected a whole number >= 1 of samples, got {self.chunk!r}")
+        if not isinstance(self.rates, Mapping):
+            raise InputError("rates", f"expected a mapping of channel pattern to Hz, got {self.rates!r}")
+        for pattern, rate in self.rates.items():
+            if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not (math.isfinite(rate) and rate > 0):
+                raise InputError(f"rates[{pattern!r}]", f"expected a rate in Hz > 0, got {rate!r}")
+
+    def steps(self, names: list[str], fs: float) -> dict[str, int]:
+        """Channel → decimation factor ``fs / rate`` for the channels stored below ``fs`` (Hz).
+
+        Raises
+        ------
+        InputError
+            ``rates[...]`` for a pattern matching no channel, a rate above
+            ``fs`` or one that does not divide it.
+        """
+        out: dict[str, int] = {}
+        for pattern, rate in self.rates.items():
+            hits = fnmatch.filter(names, pattern)
+            if not hits:
+                shown = ", ".join(names[:30]) + (", ..." if len(names) > 30 else "")
+                raise InputError(f"rates[{pattern!r}]", f"matches no recorded channel; the channels are: {shown}")
+            q = fs / rate
+            if q < 1 - 1e-9 or abs(q - round(q)) > 1e-9 * q:
+                raise InputError(
+                    f"rates[{pattern!r}]",
+                    f"{rate:g} Hz must divide the output rate {fs:g} Hz by a whole number (fs / rate = {q:g})",
+                )
+            for n in hits:
+                out[n] = int(round(q))
+        return {n: q for n, q in out.items() if q > 1}
+
+
+    def check_space(self, names: list[str], n: int, fs: float) -> None:
+        """Refuse a run whose stored channels (``n`` samples at ``fs``, uncompressed) would not fit on the disk
+        that holds :attr:`path` (HDF5 does not survive a full disk), saying how much it would need.
+
+        Raises
+        ------
+        InputError
+            ``t_end/fs`` with the size needed and the space free.
+        """
+        import shutil
+
+        steps = self.steps(names, fs)
+        width = 4 if self.dtype == "float32" else 8
+        need = sum(width * (-(-n // steps.get(c, 1))) for c in names)
+        folder = Path(self.path).resolve().parent
+        while not folder.exists():
+            folder = folder.parent
+        free = shutil.disk_usage(folder).free
+        if need > free:
+            raise InputError(
+                "t_end/fs",
+                f"the run would store {need / 2**30:.3g} GiB ({n:,} samples x {len(names)} channels, before "
+                f"compression) in {self.path}, where {free / 2**30:.3g} GiB are free; store fewer channels or at lower "
+                "rates (rates=..., --store-rate), as float32, or split the run",
+            )
+
+
+class MemorySink:
+    """All rows in one preallocated array (time × channel), the inputs beside it."""
+
+    def __init__(self, n_out: int, ny: int):
+        self.Y = np.empty((n_out, ny))
+
+    def buffer(self, k: int, m: int) -> np.ndarray:
+        return self.Y[k : k + m]
+
+    def commit(self, k: int, m: int, U: np.ndarray) -> None:
+        pass  # the rows are in place; the inputs are the setup's
+
+
+class StreamSink:
+    """Rows appended to a :class:`ResultWriter`; a scratch buffer for the backends to fill."""
+
+    def __init__(self, writer: ResultWriter, ny: int):
+        self.writer = writer
+        self.scratch = np.empty((0, ny))
+
+    def buffer(self, k: int, m: int) -> np.ndarray:
+        if self.scratch.shape[0] < m:
+            self.scratch = np.empty((m, self.scratch.shape[1]))
+        return self.scratch[:m]
+
+    def commit(self, k: int, m: int, U: np.ndarray) -> None:
+        self.writer.append(np.hstack([self.scratch[:m], U.T]) if U.size else self.scratch[:m])
+
+
+class Recorder:
+    """The recorded outputs of a run (module docstring); ``done`` rows are complete."""
+
+    def __init__(self, setup, recording: Recording | None = None, nonfinite: str = "error"):
+        self.setup = setup
+        self.recording = recording
+        self.nonfinite_mode = nonfinite
+        s = setup.system
+        self.names = [s.y_names[j] for j in setup.y_index]
+        ny = len(self.names)
+        col = {n: i for i, n in enumerate(self.names)}
+        self.clamp_cols = [(n, col[n]) for n in s.clamp_outputs if n in col]
+        self.clamp_count = {n: 0 for n, _ in self.clamp_cols}
+        self.clamp_max = {n: 0.0 for n, _ in self.clamp_cols}
+        self.first_bad: tuple[int, str] | None = None
+        self.sink: MemorySink | StreamSink
+        if recording is None:
+            self.sink = MemorySink(setup.n_out, ny)
+        else:
+            units = [s.y_signals[j].unit for j in setup.y_index] + [u.unit for u in s.u_signals]
+            channels = list(zip(self.names + list(s.u_names), units))
+            steps = recording.steps([n for n, _ in channels], setup.fs)
+            Path(recording.path).parent.mkdir(parents=True, exist_ok=True)
+            writer = ResultWriter(
+                recording.path,
+                recording.group,
+                channels,
+                setup.fs,
+                steps,
+                dtype=recording.dtype,
+                chunk=recording.chunk,
+                compression=recording.compression,
+            )
+            self.sink = StreamSink(writer, ny)
+        self.done = 0
+        self.write(0, setup.first_outputs()[None, :])
+
+    def buffer(self, k: int, m: int) -> np.ndarray:
+        """A writable (m × channels) block for rows k … k+m−1, to fill and then :meth:`commit`."""
+        return self.sink.buffer(k, m)
+
+    def write(self, k: int, block: np.ndarray) -> None:
+        """Copy rows k … k+len(block)−1 in and commit them."""
+        m = len(block)
+        self.buffer(k, m)[...] = block
+        self.commit(k, m)
+
+    def commit(self, k: int, m: int) -> None:
+        """Rows k … k+m−1 of the buffer are final: check them, record them.
+
+        Raises
+        ------
+        RunFailure
+            With ``nonfinite="error"``, at the first NaN or infinite value; the rows before it are kept.
+        """
+        if k != self.done:
+            raise RuntimeError(f"rows must be committed in order: got row {k}, expected {self.done}")
+        if m <= 0:
+            return
+        rows = self.sink.buffer(k, m)
+        if self.first_bad is None:
+            bad = ~np.isfinite(rows)
+            if bad.any():
+                r = int(np.argmax(bad.any(axis=1)))
+                self.first_bad = (k + r, self.names[int(np.argmax(bad[r]))])
+                if self.nonfinite_mode == "error":
+                    self._record(k, r, rows)
+                    kept = max(k + r, 1)
+                    message = f"output '{self.first_bad[1]}' is not finite (NaN or inf) at t = {(k + r) / self.setup.fs:.6g} s"
+                    raise RunFailure(message, kept)
+        self._record(k, m, rows)
+
+    def _record(self, k: int, m: int, rows: np.ndarray) -> None:
+        if m <= 0:
+            return
+        for n, c in self.clamp_cols:
+            v = rows[:m, c]
+            self.clamp_count[n] += int(np.count_nonzero(v > 0.0))
+            self.clamp_max[n] = max(self.clamp_max[n], float(np.max(v)))
+        self.sink.commit(k, m, self.setup.inputs(k, k + m))
+        self.done = k + m
+
+    def clamping(self, n: int) -> dict:
+        """How long and how far each clamp monitor was active over ``n`` samples (see :func:`table_clamping`)."""
+        dt = 1.0 / self.setup.fs
+        return {
+            name: {"fraction": c / n, "duration_s": c * dt, "max": self.clamp_max[name]}
+            for name, c in self.clamp_count.items()
+            if c
+        }
+
+    def results(
+        self, options: dict, stats: dict, wall: float, kept: int | None = None, failed: str | None = None
+    ) -> Results:
+        """The result of the first ``kept`` samples (all by default; at most the rows done)."""
+        s = self.setup
+        n = self.done if kept is None else min(kept, self.done)
+        if n < self.done and isinstance(self.sink, StreamSink):
+            raise RuntimeError(f"a streamed run keeps its {self.done} committed rows, not {n}")
+        clamping = self.clamping(n)
+        meta = run_meta(s.system, s.p, options, stats, wall, n, s.meta, failed, clamping)
+        if self.first_bad is not None and self.nonfinite_mode == "warn":
+            meta["nonfinite"] = {"first_channel": self.first_bad[1], "first_time_s": self.first_bad[0] / s.fs}
+        if clamping:
+            warn_clamping(clamping, {n_: s.system.y_signals[s.system.index("y", n_)].unit for n_ in clamping})
+        if isinstance(self.sink, StreamSink):
+            rec = self.recording
+            assert rec is not None
+            self.sink.writer.close(meta)
+            return Results.load(rec.path, rec.group)
+        data = {name: self.sink.Y[:n, i].copy() for i, name in enumerate(self.names)}
+        units = {name: s.system.y_signals[j].unit for name, j in zip(self.names, s.y_index)}
+        U = s.inputs(0, n)
+        for i, sig in enumerate(s.system.u_signals):
+            data[sig.name] = U[i].copy()
+            units[sig.name] = sig.unit
+        return Results(s.times(0, n), data, units, meta)
+
+    def abandon(self) -> None:
+        """Close a streamed file after an error the run front did not turn into a result."""
+        if isinstance(self.sink, StreamSink):
+            self.sink.writer.abandon()
+
+
+STATS_KEYS = ("wall_time_s", "output_samples", "steps", "rhs_evaluations", "integrator_calls")
+"""Statistics every backend reports (``None`` where a backend cannot count one)."""
+
+
+def run_meta(
+    system: System,
+    p,
+    solver: dict,
+    stats: dict,
+    wall: float,
+    n: int,
+    meta: Mapping | None,
+    failed: str | None = None,
+    clamping: dict | None = None,
+) -> dict:
+    """The one metadata layout of a run: system, parameters, solver, stats, versions, derived values, failure."""
+    from workbench.solvers.base import derived_values
+
+    full = {k: None for k in STATS_KEYS} | dict(stats) | {"wall_time_s": wall, "output_samples": n}
+    m = {
+        "system": system.name,
+        "parameters": {
+            name: {"value": float(p[i]), "unit": s.unit}
+            for i, (name, s) in enumerate(zip(system.p_names, system.p_signals))
+        },
+        "solver": solver,
+        "stats": full,
+        "versions": package_versions(),
+    }
+    if system.derived:
+        m["derived_parameters"] = derived_values(system, p)
+    if failed:
+        m["failed"] = failed
+    if clamping:
+        m["table_clamping"] = clamping
+    m.update(meta or {})
+    return m
+
+
+def warn_clamping(clamping: dict, units: Mapping[str, str]) -> None:
+    """One :class:`TableClampWarning` naming the worst clamped channel."""
+    worst = max(clamping, key=lambda k: clamping[k]["fraction"])
+    warnings.warn(
+        f"table inputs outside their grid were clamped in {len(clamping)} channel(s); worst {worst}: "
+        f"{100 * clamping[worst]['fraction']:.3g} % of the samples ({clamping[worst]['duration_s']:.4g} s), "
+        f"by up to {clamping[worst]['max']:.4g} {units.get(worst, '')} (see Results.meta['table_clamping'])",
+        TableClampWarning,
+        stacklevel=5,
+    )

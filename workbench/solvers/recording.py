@@ -116,7 +116,6 @@ class Recording:
                 out[n] = int(round(q))
         return {n: q for n, q in out.items() if q > 1}
 
-
     def check_space(self, names: list[str], n: int, fs: float) -> None:
         """Refuse a run whose stored channels (``n`` samples at ``fs``, uncompressed) would not fit on the disk
         that holds :attr:`path` (HDF5 does not survive a full disk), saying how much it would need.

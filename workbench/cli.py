@@ -39,7 +39,7 @@ from pathlib import Path
 from workbench import interrupts
 from workbench.errors import InputError, RunInterrupted, SolverError, WorkbenchError
 from workbench.output_folder import OutputFolder, strict_json
-from workbench.problem import Problem, available_problems, load_problem
+from workbench.problem import Problem, available_problems, load_problem, scenario_inputs
 
 COMMAND_GROUP = "workbench.commands"
 """Entry-point group of further CLI commands (``register(subparsers)`` functions)."""
@@ -152,15 +152,28 @@ def cmd_run(args) -> int:
             )
     check_positive_flags(args, {"t_end": "--t-end", "fs": "--fs"})
     solver = solver_from_flags(problem, args)
+    t_end = args.t_end
+    extra: dict = {}
+    if args.scenario is not None:  # read and checked against every case before the folder is made
+        from workbench.scenario import read_scenario
+
+        scenario = read_scenario(args.scenario, hold_last=args.hold_last)
+        for c in cases:
+            scenario.check_inputs(scenario_inputs(problem, c), f"{problem.name} (case '{c}')")
+        t_end = scenario.t_end if t_end is None else t_end
+        scenario.check_t_end(t_end, "--t-end")
+        extra["scenario"] = scenario
+    elif args.hold_last:
+        raise InputError("--hold-last", "holds the last values of a scenario file; give one with --scenario FILE.csv")
     if hasattr(problem, "check_grid"):  # a spec checks --t-end/--fs against its control rate before the folder is made
-        problem.check_grid(args.t_end, args.fs)
+        problem.check_grid(t_end, args.fs)
     with OutputFolder(args.out or default_out) as folder:
         runs = {}
         for c in cases:
             progress = None if args.quiet else progress_bar(f"{problem.name} [{c}]")
             try:
                 interrupts.check()  # a stop asked for while the last case was being reported
-                runs[c] = problem.run(c, t_end=args.t_end, fs=args.fs, solver=solver, progress=progress)
+                runs[c] = problem.run(c, t_end=t_end, fs=args.fs, solver=solver, progress=progress, **extra)
             except SolverError as err:
                 kept = save_partial(folder, "results-failed.h5", runs, c, err.partial)
                 raise WorkbenchError(
@@ -254,6 +267,17 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=None,
         help="step in s: the step of rk4, the largest internal step of idas/cvodes",
+    )
+    r.add_argument(
+        "--scenario",
+        default=None,
+        metavar="FILE.csv",
+        help="drive the problem's inputs from a scenario file (docs/scenarios.md); --t-end defaults to its length",
+    )
+    r.add_argument(
+        "--hold-last",
+        action="store_true",
+        help="with --scenario: a run longer than the scenario holds its last values (default: an error)",
     )
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=cmd_run)

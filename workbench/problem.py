@@ -40,6 +40,14 @@ class Problem(Protocol):
         Default output sampling rate, Hz.
     solvers : tuple of str
         Backend names ``--solver`` may choose (the first is the default).
+
+    Scenarios (optional, ``workbench run ... --scenario FILE.csv``, ``docs/scenarios.md``): a problem
+    that takes them has a method ``scenario_inputs(case) -> dict[str, str]``, the inputs a scenario
+    may drive in that case (name → declared SI unit), and its ``run`` takes ``scenario=`` (a
+    :class:`~workbench.scenario.Scenario`, checked against those inputs; its columns drive them).
+    Without ``scenario`` a run is the problem's own. A problem without the method (or returning
+    an empty dict) takes no scenario, and the CLI refuses ``--scenario`` for it
+    (:func:`scenario_inputs`).
     """
 
     name: str
@@ -61,7 +69,7 @@ class Problem(Protocol):
         solver: BackendOptions | None = None,
         progress: Callable[[float, float], None] | None = None,
     ) -> Results:
-        """Simulate one case."""
+        """Simulate one case (a problem that takes scenarios also takes ``scenario=``; class docstring)."""
 
     def summary(self, runs: dict[str, Results]) -> dict:
         """Headline figures of the runs (JSON-serialisable, SI or stated units in the key): summary.json."""
@@ -90,6 +98,26 @@ def choose_solver(defaults: Mapping[str, BackendOptions], name: str | None, prob
                 key, f"option '{key}' does not apply to solver '{name}'; its options are: {', '.join(fields)}"
             )
     return dataclasses.replace(base, **settings) if settings else base
+
+
+def scenario_inputs(problem, case: str) -> dict[str, str]:
+    """The inputs a scenario may drive in ``case`` of ``problem`` (name → SI unit; the class docstring).
+
+    Raises
+    ------
+    InputError
+        ``--scenario`` for a problem (or case) that takes no scenario.
+    """
+    method = getattr(problem, "scenario_inputs", None)
+    accepts = method(case) if callable(method) else {}
+    if not accepts:
+        raise InputError(
+            "--scenario",
+            f"problem '{problem.name}'"
+            + (f" (case '{case}')" if callable(method) else "")
+            + " takes no scenario file; its inputs come from the problem itself",
+        )
+    return dict(accepts)
 
 
 def available_problems() -> dict[str, metadata.EntryPoint]:

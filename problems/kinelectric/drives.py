@@ -30,6 +30,7 @@ from workbench.components.inverter import DcLink
 from workbench.control.im_foc import InductionFocDesign
 from workbench.control.pmsm_control import PmsmCurrentControlDesign
 from workbench.control.references import SpeedRamp, TorqueReference
+from workbench.errors import InputError
 from workbench.maps.pmsm import SyntheticPmsmParams, synthetic_pmsm_maps
 
 DC_VOLTAGE = 48.0
@@ -60,13 +61,27 @@ def pmsm_maps(settings: DriveSettings):
     return synthetic_pmsm_maps(settings.pmsm)
 
 
-def drive_blocks(scenario, settings: DriveSettings, speed_kp: float, speed_ki: float):
+REFERENCE_INPUTS = {"im.speed_ref": "speed_ref", "pmsm.torque_ref": "pmsm_ref"}
+"""The drives' reference inputs a scenario file may drive → the reference block that feeds them otherwise."""
+
+
+def drive_blocks(
+    scenario, settings: DriveSettings, speed_kp: float, speed_ki: float, external: frozenset[str] = frozenset()
+):
     """Blocks and connections of both drives, their references and the DC link.
 
     ``speed_kp``/``speed_ki``: defaults of the IM speed PI (N m s/rad, N m/rad);
     the start-up derives them from the inertias at run time. The flanges
     ``im.shaft`` and ``pmsm.shaft`` are left to the caller to connect.
+    ``external``: reference inputs of :data:`REFERENCE_INPUTS` left unconnected
+    (driven by the run: a scenario file); their reference blocks are left out.
     """
+    unknown = set(external) - set(REFERENCE_INPUTS)
+    if unknown:
+        raise InputError(
+            "external",
+            f"not reference inputs of the drives: {sorted(unknown)}; they are: {', '.join(REFERENCE_INPUTS)}",
+        )
     Ts = 1.0 / settings.control_rate
     maps = pmsm_maps(settings)
     pmsm_design = PmsmCurrentControlDesign.from_maps(
@@ -94,4 +109,7 @@ def drive_blocks(scenario, settings: DriveSettings, speed_kp: float, speed_ki: f
         ("dc.dc", "im.dc"),
         ("dc.dc", "pmsm.dc"),
     ]
+    dropped = {REFERENCE_INPUTS[name] for name in external}
+    blocks = [b for b in blocks if b.name not in dropped]
+    connections = [c for c in connections if c[1] not in external]
     return blocks, connections

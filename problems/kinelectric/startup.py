@@ -42,6 +42,7 @@ from workbench.control.references import SpeedRamp
 from workbench.errors import InputError
 from workbench.problem import choose_solver
 from workbench.results import Results
+from workbench.scenario import Scenario
 from workbench.solvers import CVODES, IDAS, RK4, BackendOptions, Sampled, simulate
 from workbench.system import System
 from workbench.units import rad_s_to_rpm
@@ -67,6 +68,9 @@ RECORDED_CHANNELS = (
     "gear.*_torque",
 )
 """What runs with machines record besides the states (shell patterns; a leaner set runs faster)."""
+
+SCENARIO_UNITS = {"im.speed_ref": "rad/s", "pmsm.torque_ref": "N m"}
+"""The reference inputs a scenario file may drive (runs with machines), with their ports' SI units."""
 
 RK4_STEP = 12.5e-6
 """s: RK4 step of the runs with machines. It keeps the 5-10 kHz planet modes well inside RK4's stability
@@ -158,6 +162,7 @@ def build_startup_system(
     gear: str = "dynamic",
     drives: str = "machines",
     settings: DriveSettings | None = None,
+    external: frozenset[str] = frozenset(),
 ) -> System:
     """The start-up drivetrain as one symbolic system.
 
@@ -173,6 +178,10 @@ def build_startup_system(
         ideal torque actuators with a continuous speed PI.
     settings : DriveSettings
         Drive and control settings (machines only).
+    external : frozenset of str
+        Reference inputs of the drives (``im.speed_ref``, rad/s; ``pmsm.torque_ref``, N m) that the run
+        drives (a scenario file) instead of the reference blocks ``speed_ref`` and ``pmsm_ref``, which are
+        then left out (machines only).
     """
     drive = KinelectricDrive() if drive is None else drive
     scenario = StartupScenario() if scenario is None else scenario
@@ -181,6 +190,8 @@ def build_startup_system(
         raise InputError("gear", f"unknown gear model '{gear}'; valid gear models are: {', '.join(GEARS)}")
     if drives not in DRIVES:
         raise InputError("drives", f"unknown drives '{drives}'; valid drives are: {', '.join(DRIVES)}")
+    if external and drives != "machines":
+        raise InputError("external", f"the drives '{drives}' have no reference inputs to drive; only 'machines' do")
     kp, ki = speed_pi_gains(sun_referred_inertia(drive), scenario.speed_loop_omega_n, scenario.speed_loop_zeta)
     gear_model = build_gear(drive, gear, energy_outputs=False)
     blocks = [
@@ -191,7 +202,7 @@ def build_startup_system(
     ]
     connections = [("sun.flange", "gear.sun"), ("ring.flange", "gear.ring"), ("carrier.flange", "gear.carrier")]
     if drives == "machines":
-        drive_b, drive_c = drive_blocks(scenario, settings, kp, ki)
+        drive_b, drive_c = drive_blocks(scenario, settings, kp, ki, external)
         blocks += drive_b
         connections += drive_c + [("im.shaft", "sun.flange"), ("pmsm.shaft", "ring.flange")]
         pi = "im.control"
@@ -229,7 +240,35 @@ def build_startup_system(
         kp_name: lambda P: speed_pi_gains(J_eq(P), omega_n, zeta)[0],
         ki_name: lambda P: speed_pi_gains(J_eq(P), omega_n, zeta)[1],
     }
-    return System(blocks, connections, derived=derived, name=f"kinelectric-startup/{gear}/{drives}")
+    name = f"kinelectric-startup/{gear}/{drives}" + ("/external-references" if external else "")
+    return System(blocks, connections, external=sorted(external), derived=derived, name=name)
+
+
+def scenario_figures(res: Results, scenario: dict) -> dict:
+    """Figures of a run driven by a scenario file: which file, and how the drives followed its references.
+
+    ``sun_speed_error_rpm_*``: sun speed − IM speed reference (the recorded input ``im.speed_ref``, held on
+    each output interval), max abs, RMS and at the end; ``pmsm_torque_error_Nm_max_abs``: PMSM air-gap torque
+    (with its ripple) − torque reference. The overshoot against the paper's ramp is undefined when the
+    scenario drives the speed reference.
+    """
+    out: dict[str, object] = {"scenario": scenario}
+    undefined: dict[str, str] = {}
+    if "im.speed_ref" in scenario["inputs"]:
+        err = rad_s_to_rpm(res["sun.speed"] - res["im.speed_ref"])
+        out |= {
+            "sun_speed_error_rpm_max_abs": float(np.max(np.abs(err))),
+            "sun_speed_error_rpm_rms": float(np.sqrt(np.mean(err**2))),
+            "sun_speed_error_rpm_at_end": float(err[-1]),
+            "im_torque_Nm_min": float(np.min(res["im.torque"])),
+            "overshoot_pct": None,
+        }
+        undefined["overshoot_pct"] = "the scenario drives the IM speed reference (no paper ramp to overshoot)"
+    if "pmsm.torque_ref" in scenario["inputs"]:
+        out["pmsm_torque_error_Nm_max_abs"] = float(np.max(np.abs(res["pmsm.torque"] - res["pmsm.torque_ref"])))
+    if undefined:
+        out["undefined"] = undefined
+    return out
 
 
 @dataclass
@@ -274,18 +313,30 @@ class StartupProblem:
         assert isinstance(inner, (RK4, CVODES, IDAS))
         return Sampled(rate=self.settings.control_rate, inner=inner)
 
-    def system(self, gear: str = "dynamic") -> System:
-        """The start-up system with this gear model (built once per set of settings)."""
-        key = (gear, self.drive, self.scenario, self.drives, self.settings)
+    def system(self, gear: str = "dynamic", external: frozenset[str] = frozenset()) -> System:
+        """The start-up system with this gear model (built once per set of settings); ``external``: the
+        reference inputs a scenario drives (:func:`build_startup_system`), one system per set."""
+        key = (gear, self.drive, self.scenario, self.drives, self.settings, frozenset(external))
         if key not in self._systems:
-            self._systems[key] = build_startup_system(self.drive, self.scenario, gear, self.drives, self.settings)
+            self._systems[key] = build_startup_system(
+                self.drive, self.scenario, gear, self.drives, self.settings, frozenset(external)
+            )
         return self._systems[key]
 
-    def recorded_channels(self, gear: str = "dynamic") -> list[str] | None:
+    def scenario_inputs(self, case: str = "dynamic") -> dict[str, str]:
+        """The inputs a scenario file may drive (name → SI unit): with machines the IM speed reference
+        ``im.speed_ref`` (rad/s) and the PMSM torque reference ``pmsm.torque_ref`` (N m), in every case;
+        each one a scenario gives replaces its reference block (``speed_ref``, ``pmsm_ref``), the other
+        keeps the paper's. With torque sources: none."""
+        if self.drives != "machines":
+            return {}
+        return dict(SCENARIO_UNITS)
+
+    def recorded_channels(self, gear: str = "dynamic", external: frozenset[str] = frozenset()) -> list[str] | None:
         """The patterns of :attr:`channels` that this gear model's system has (None: record all)."""
         if self.channels is None:
             return None
-        names = self.system(gear).y_names
+        names = self.system(gear, external).y_names
         return [c for c in self.channels if fnmatch.filter(names, c)]
 
     def run(
@@ -297,20 +348,40 @@ class StartupProblem:
         solver: BackendOptions | None = None,
         params: dict | None = None,
         progress: Callable[[float, float], None] | None = None,
+        scenario: Scenario | None = None,
     ) -> Results:
-        """Simulate the start-up with one gear model (default 7 s at 80 kHz), ``solver`` as :meth:`solver` gives."""
+        """Simulate the start-up with one gear model (default 7 s at 80 kHz), ``solver`` as :meth:`solver` gives.
+
+        ``scenario``: a scenario file (:class:`~workbench.scenario.Scenario`; not the paper's
+        :attr:`StartupProblem.scenario` parameters) whose columns drive the reference inputs of
+        :meth:`scenario_inputs`; the run then lasts the scenario (unless ``t_end`` says otherwise, at most
+        its length unless it holds its last values) and its path and hash go into ``meta["scenario"]``.
+        """
         if case not in GEARS:
             raise InputError("case", f"unknown case '{case}' of {self.name}; valid cases are: {', '.join(GEARS)}")
+        external: frozenset[str] = frozenset()
+        inputs = None
+        meta: dict[str, object] = {"problem": self.name, "gear": case, "drives": self.drives}
+        if scenario is not None:
+            accepts = self.scenario_inputs(case)
+            if not accepts:
+                raise InputError("scenario", f"{self.name} ({self.drives}) takes no scenario file")
+            scenario.check_inputs(accepts, self.name)
+            t_end = scenario.t_end if t_end is None else t_end
+            scenario.check_t_end(t_end)
+            external = frozenset(scenario.table)
+            inputs = scenario.inputs()
+            meta["scenario"] = scenario.record()
         t_end = self.t_end if t_end is None else t_end
         fs = self.fs if fs is None else fs
-        meta = {"problem": self.name, "gear": case, "drives": self.drives}
-        channels = self.recorded_channels(case) if self.drives == "machines" else None
+        channels = self.recorded_channels(case, external) if self.drives == "machines" else None
         return simulate(
-            self.system(case),
+            self.system(case, external),
             t_end,
             fs,
             solver=solver or self.solver(),
             params=params,
+            inputs=inputs,
             channels=channels,
             progress=progress,
             meta=meta,
@@ -343,6 +414,9 @@ class StartupProblem:
         }
         if not after.any():
             out["undefined"] = {"overshoot_pct": f"the run ends before the speed ramp does (at {ramp_end:.4g} s)"}
+        scenario = res.meta.get("scenario")
+        if scenario is not None:
+            out |= scenario_figures(res, scenario)
         if t[-1] >= 0.2:
             out["pmsm_torque_Nm_at_0p2s"] = res.at("pmsm.torque", 0.2)
         if t[-1] >= 7.0:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -20,6 +21,9 @@ from workbench.results import Results
 from workbench.solvers import BackendOptions, simulate
 from workbench.spec.load import INTEGRATORS, Spec, grid_problems, read_spec
 from workbench.units import rad_s_to_rpm, same_dimension
+
+if TYPE_CHECKING:  # workbench.scenario reads units through workbench.spec
+    from workbench.scenario import Scenario
 
 MAX_LINES = 10
 """Most channels drawn per axis of the report's figure."""
@@ -108,28 +112,52 @@ class SpecProblem:
         solver: BackendOptions | None = None,
         params: dict | None = None,
         progress: Callable[[float, float], None] | None = None,
+        scenario: Scenario | None = None,
     ) -> Results:
-        """Simulate one case with the spec's scenario, parameters and channels (``params`` add overrides)."""
+        """Simulate one case with the spec's scenario, parameters and channels (``params`` add overrides).
+
+        ``scenario``: a scenario file (:class:`~workbench.scenario.Scenario`) whose columns drive external
+        inputs of the case's system (:meth:`scenario_inputs`) in place of the spec's ``[scenario]``; inputs
+        it does not give keep the spec's. The run then lasts the file's length unless ``t_end`` says otherwise.
+        """
         case = self.cases[0] if case is None else case
         if case not in self.spec.cases:
             raise InputError("case", f"unknown case '{case}' of {self.name}; valid cases are: {', '.join(self.cases)}")
         c = self.spec.cases[case]
+        inputs = dict(c.inputs)
+        meta: dict[str, object] = {"spec": str(self.spec.path), "case": c.name, "title": self.spec.title}
+        if scenario is not None:
+            scenario.check_inputs(self.scenario_inputs(case), f"{self.name} (case '{case}')")
+            t_end = scenario.t_end if t_end is None else t_end
+            scenario.check_t_end(t_end)
+            inputs |= scenario.inputs()
+            meta["scenario"] = scenario.record()
         return simulate(
             c.system,
             self.t_end if t_end is None else t_end,
             self.fs if fs is None else fs,
             solver=solver or self.solver(),
             params=c.params | (params or {}),
-            inputs=c.inputs,
+            inputs=inputs,
             x0=c.start or None,
             channels=c.channels,
             progress=progress,
-            meta={"spec": str(self.spec.path), "case": c.name, "title": self.spec.title},
+            meta=meta,
         )
 
+    def scenario_inputs(self, case: str | None = None) -> dict[str, str]:
+        """The inputs a scenario file may drive in a case: its system's external inputs (name → SI unit)."""
+        system = self.system(case)
+        return {name: system.unit(name) for name in system.u_names}
+
     def summary(self, runs: dict[str, Results]) -> dict:
-        """summary.json: per case, :func:`run_summary`."""
-        return {case: run_summary(res) for case, res in runs.items()}
+        """summary.json: per case, :func:`run_summary` (and the scenario file that drove it, if one did)."""
+        out = {}
+        for case, res in runs.items():
+            out[case] = run_summary(res)
+            if "scenario" in res.meta:
+                out[case]["scenario"] = res.meta["scenario"]
+        return out
 
     def report(self, runs: dict[str, Results], summary: dict, out_dir: Path) -> list[Path]:
         """README.md and one figure per case (speeds in rpm above, torques in N m below)."""
@@ -170,6 +198,15 @@ class SpecProblem:
             save_figure(fig, png)
             written.append(png)
             lines += [f"## Case `{case}`", "", f"{s['t_end_s']:g} s at {res.fs:g} Hz, {s['samples']} samples.", ""]
+            if "scenario" in s:
+                sc = s["scenario"]
+                lines += [
+                    f"Inputs {', '.join(f'`{n}`' for n in sc['inputs'])} from the scenario file `{sc['path']}` "
+                    f"(SHA-256 `{sc['sha256']}`, {sc['t_end_s']:g} s"
+                    + (", last values held after it" if sc["hold_last"] else "")
+                    + ").",
+                    "",
+                ]
             lines += [f"![speeds and torques of {case}]({png.name})", ""]
             if speeds or torques:
                 lines += ["| channel | at the end | peak abs |", "|---|---|---|"]

@@ -393,13 +393,14 @@ def _check_times(times: np.ndarray, lines: list[int], where: str, name: str) -> 
 
 
 def _check_hold_steps(times: np.ndarray, col: Column, lines: list[int], where: str) -> None:
-    """In a hold column the earlier row of a step never applies: it must repeat the value held before it."""
+    """In a hold column the earlier row of a step never applies: it must repeat the value held before it or the
+    value after it (either says the same step)."""
     v = col.values
     for i in range(2, len(times)):
-        if times[i] == times[i - 1] and v[i - 1] != v[i - 2]:
+        if times[i] == times[i - 1] and v[i - 1] != v[i - 2] and v[i - 1] != v[i]:
             raise InputError(
                 f"{where}:{lines[i - 1]}",
                 f"{col.label} (hold): this value never applies: the value of line {lines[i - 2]} holds until the "
                 f"step at t = {times[i]:g} s and line {lines[i]}'s from it; expected the value of line {lines[i - 2]} "
-                "here (or give the step's time once)",
+                f"or of line {lines[i]} here (or give the step's time once)",
             )

@@ -19,6 +19,7 @@ import numpy as np
 from workbench.errors import InputError
 from workbench.results import Results
 from workbench.solvers import BackendOptions, simulate
+from workbench.solvers.sampled import hold_blocks
 from workbench.spec.load import INTEGRATORS, Spec, grid_problems, read_spec
 from workbench.units import rad_s_to_rpm, same_dimension
 
@@ -146,9 +147,11 @@ class SpecProblem:
         )
 
     def scenario_inputs(self, case: str | None = None) -> dict[str, str]:
-        """The inputs a scenario file may drive in a case: its system's external inputs (name → SI unit)."""
+        """The inputs a scenario file may drive in a case: its system's external inputs (name → SI unit), but
+        the inputs of sample-and-holds (the sampled-data backend drives those)."""
         system = self.system(case)
-        return {name: system.unit(name) for name in system.u_names}
+        held = {f"{h}.held" for h in hold_blocks(system)}
+        return {name: system.unit(name) for name in system.u_names if name not in held}
 
     def summary(self, runs: dict[str, Results]) -> dict:
         """summary.json: per case, :func:`run_summary` (and the scenario file that drove it, if one did)."""

@@ -16,6 +16,11 @@ validated first (every error ``file:line: item: message``, exit 2, nothing writt
 run as a problem whose cases are the spec's, into ``--out`` (default
 ``reports/<file stem>/``). ``workbench check FILE.toml`` only validates it.
 
+``--scenario FILE.csv`` drives the problem's inputs from a scenario file
+(:mod:`workbench.scenario`, ``docs/scenarios.md``): read and checked against every case
+before the folder is made; ``--t-end`` defaults to its length; ``--hold-last`` lets a run go
+on after its last time with the last values.
+
 Every option and the output folder are checked before anything runs; files
 are written through :class:`~workbench.output_folder.OutputFolder` (staged,
 replaced together at the end, one command per folder). A run that fails

@@ -287,7 +287,8 @@ def _parse(path: Path, digest: str, rows: list[list[str]], hold_last: bool) -> S
         label = f"column {k} '{name}'"
         if m.group("unit") is None:
             raise InputError(
-                head, f"{label}: no unit; write the unit in brackets, e.g. '{name} [{'s' if k == 1 else 'N m'}]'"
+                head,
+                f"{label}: no unit; write it in brackets: '{name} [{'s' if k == 1 else '<unit>'}]', e.g. [rpm], [N m]",
             )
         try:
             unit = parse_unit(m.group("unit"))

@@ -24,9 +24,11 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 
 from problems.kinelectric.machines import FLYWHEEL_IM, RING_PMSM
+from workbench.block import Block
 from workbench.components.drives import InductionDrive, PmsmDrive
 from workbench.components.induction import InductionMachineParams
 from workbench.components.inverter import DcLink
+from workbench.composite import Composite
 from workbench.control.im_foc import InductionFocDesign
 from workbench.control.pmsm_control import PmsmCurrentControlDesign
 from workbench.control.references import SpeedRamp, TorqueReference
@@ -96,7 +98,7 @@ def drive_blocks(
         t_mag=settings.im_t_mag,
         sample_time=Ts,
     )
-    blocks = [
+    blocks: list[Block | Composite] = [
         SpeedRamp("speed_ref", scenario.ramp_slope, scenario.target_speed),
         InductionDrive("im", settings.im, im_design, digital=True),
         TorqueReference("pmsm_ref", scenario.load_torque, scenario.load_rise_time),

@@ -114,7 +114,7 @@ BAD = [
     ("", None, "holds no header and no rows"),
     ("# only a comment\n\n", None, "holds no header and no rows"),
     ("time [s], im.speed_ref [rpm]\n", 1, "no data rows below the header"),
-    ("time [s], im.speed_ref\n0, 1\n", 1, "column 2 'im.speed_ref': no unit; write the unit in brackets"),
+    ("time [s], im.speed_ref\n0, 1\n", 1, "column 2 'im.speed_ref': no unit; write it in brackets"),
     ("time [s], im.speed_ref [rpmm]\n0, 1\n", 1, "column 2 'im.speed_ref': unknown unit symbol 'rpmm'"),
     ("time [s], im.speed_ref [N-m]\n0, 1\n", 1, "column 2 'im.speed_ref': cannot read unit"),
     ("time [s], pmsm.torque_ref [Nm]\n0, 1\n", 1, "write a product with spaces, e.g. 'N m'"),
@@ -127,7 +127,8 @@ BAD = [
     (
         "time [s], pmsm.torq_ref [N m]\n0, 1\n1, 1\n",
         1,
-        "column 2 'pmsm.torq_ref': 'pmsm.torq_ref' is not an input .* valid inputs are: im.speed_ref \\[rad/s\\], pmsm.torque_ref \\[N m\\]",
+        "column 2 'pmsm.torq_ref': 'pmsm.torq_ref' is not an input .* valid inputs are: "
+        "im.speed_ref \\[rad/s\\], pmsm.torque_ref \\[N m\\]",
     ),
     (
         "time [s], im.speed_ref [rpm], im.speed_ref [rpm]\n0, 1, 1\n",

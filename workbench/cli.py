@@ -16,6 +16,11 @@ validated first (every error ``file:line: item: message``, exit 2, nothing writt
 run as a problem whose cases are the spec's, into ``--out`` (default
 ``reports/<file stem>/``). ``workbench check FILE.toml`` only validates it.
 
+``--scenario FILE.csv`` drives the problem's inputs from a scenario file
+(:mod:`workbench.scenario`, ``docs/scenarios.md``): read and checked against every case
+before the folder is made; ``--t-end`` defaults to its length; ``--hold-last`` lets a run go
+on after its last time with the last values.
+
 Every option and the output folder are checked before anything runs; files
 are written through :class:`~workbench.output_folder.OutputFolder` (staged,
 replaced together at the end, one command per folder). A run that fails
@@ -39,7 +44,7 @@ from pathlib import Path
 from workbench import interrupts
 from workbench.errors import InputError, RunInterrupted, SolverError, WorkbenchError
 from workbench.output_folder import OutputFolder, strict_json
-from workbench.problem import Problem, available_problems, load_problem
+from workbench.problem import Problem, available_problems, load_problem, scenario_inputs
 from workbench.solvers import Recording
 
 COMMAND_GROUP = "workbench.commands"
@@ -155,17 +160,32 @@ def cmd_run(args) -> int:
     solver = solver_from_flags(problem, args)
     streams = accepts(problem.run, "recording")
     storage = storage_from_flags(args, problem, streams)
+    t_end = args.t_end
+    scenario_arg: dict = {}
+    if args.scenario is not None:  # read and checked against every case before the folder is made
+        from workbench.scenario import read_scenario
+
+        scenario = read_scenario(args.scenario, hold_last=args.hold_last)
+        for c in cases:
+            scenario.check_inputs(scenario_inputs(problem, c), f"{problem.name} (case '{c}')")
+        t_end = scenario.t_end if t_end is None else t_end
+        scenario.check_t_end(t_end, "--t-end")
+        scenario_arg["scenario"] = scenario
+    elif args.hold_last:
+        raise InputError("--hold-last", "holds the last values of a scenario file; give one with --scenario FILE.csv")
     if hasattr(problem, "check_grid"):  # a spec checks --t-end/--fs against its control rate before the folder is made
-        problem.check_grid(args.t_end, args.fs)
+        problem.check_grid(t_end, args.fs)
     with OutputFolder(args.out or default_out) as folder:
         runs = {}
         stream = folder.scratch / "results.h5"  # the runs stream here; staged only when every case has run
         for c in cases:
             progress = None if args.quiet else progress_bar(f"{problem.name} [{c}]")
-            extra = {"recording": Recording(stream, group=c.replace("/", "|"), **storage)} if streams else {}
+            extra = dict(scenario_arg)
+            if streams:
+                extra["recording"] = Recording(stream, group=c.replace("/", "|"), **storage)
             try:
                 interrupts.check()  # a stop asked for while the last case was being reported
-                runs[c] = problem.run(c, t_end=args.t_end, fs=args.fs, solver=solver, progress=progress, **extra)
+                runs[c] = problem.run(c, t_end=t_end, fs=args.fs, solver=solver, progress=progress, **extra)
             except SolverError as err:
                 kept = save_partial(folder, "results-failed.h5", runs, c, err.partial)
                 raise WorkbenchError(
@@ -318,6 +338,17 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--float32", action="store_true", help="store the channels as float32 (default float64)")
     r.add_argument(
         "--compression", choices=("gzip", "lzf", "none"), default=None, help="compression of results.h5 (default gzip)"
+    )
+    r.add_argument(
+        "--scenario",
+        default=None,
+        metavar="FILE.csv",
+        help="drive the problem's inputs from a scenario file (docs/scenarios.md); --t-end defaults to its length",
+    )
+    r.add_argument(
+        "--hold-last",
+        action="store_true",
+        help="with --scenario: a run longer than the scenario holds its last values (default: an error)",
     )
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=cmd_run)

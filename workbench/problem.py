@@ -40,6 +40,14 @@ class Problem(Protocol):
         Default output sampling rate, Hz.
     solvers : tuple of str
         Backend names ``--solver`` may choose (the first is the default).
+
+    Scenarios (optional, ``workbench run ... --scenario FILE.csv``, ``docs/scenarios.md``): a problem
+    that takes them has a method ``scenario_inputs(case) -> dict[str, str]``, the inputs a scenario
+    may drive in that case (name → declared SI unit), and its ``run`` takes ``scenario=`` (a
+    :class:`~workbench.scenario.Scenario`, checked against those inputs; its columns drive them).
+    Without ``scenario`` a run is the problem's own. A problem without the method (or returning
+    an empty dict) takes no scenario, and the CLI refuses ``--scenario`` for it
+    (:func:`scenario_inputs`).
     """
 
     name: str
@@ -63,8 +71,9 @@ class Problem(Protocol):
         recording: Recording | None = None,
     ) -> Results:
         """Simulate one case; with ``recording`` the run streams its channels into that file (and group)
-        and returns the result read lazily from it. A problem whose ``run`` takes no ``recording`` is run
-        in memory and saved afterwards."""
+        and returns the result read lazily from it (a problem whose ``run`` takes no ``recording`` is run
+        in memory and saved afterwards). A problem that takes scenarios also takes ``scenario=`` (class
+        docstring)."""
 
     def summary(self, runs: dict[str, Results]) -> dict:
         """Headline figures of the runs (JSON-serialisable, SI or stated units in the key): summary.json."""
@@ -93,6 +102,26 @@ def choose_solver(defaults: Mapping[str, BackendOptions], name: str | None, prob
                 key, f"option '{key}' does not apply to solver '{name}'; its options are: {', '.join(fields)}"
             )
     return dataclasses.replace(base, **settings) if settings else base
+
+
+def scenario_inputs(problem, case: str) -> dict[str, str]:
+    """The inputs a scenario may drive in ``case`` of ``problem`` (name → SI unit; the class docstring).
+
+    Raises
+    ------
+    InputError
+        ``--scenario`` for a problem (or case) that takes no scenario.
+    """
+    method = getattr(problem, "scenario_inputs", None)
+    accepts = method(case) if callable(method) else {}
+    if not accepts:
+        raise InputError(
+            "--scenario",
+            f"problem '{problem.name}'"
+            + (f" (case '{case}')" if callable(method) else "")
+            + " takes no scenario file; its inputs come from the problem itself",
+        )
+    return dict(accepts)
 
 
 def available_problems() -> dict[str, metadata.EntryPoint]:

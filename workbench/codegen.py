@@ -22,7 +22,9 @@ from __future__ import annotations
 import ctypes
 import os
 import subprocess
+import tempfile
 import warnings
+from functools import cache
 from pathlib import Path
 
 import casadi as ca
@@ -31,8 +33,15 @@ import numpy as np
 from workbench.compile_cache import CompileCache, cache_key, compiler_identity, resolve_compiler
 from workbench.errors import InputError, WorkbenchError
 
-DEFAULT_FLAGS = ("-O3", "-ffast-math", "-fno-finite-math-only")
-"""Compiler flags: optimised; fast math but keeping NaN/inf semantics (clamps rely on comparisons)."""
+DEFAULT_FLAGS = ("-O3", "-ffast-math", "-fno-finite-math-only", "-fno-semantic-interposition")
+"""Compiler flags: optimised; fast math but keeping NaN/inf semantics (clamps rely on comparisons);
+no semantic interposition, so the generated helpers (``casadi_interpn``, ``casadi_low``, ``casadi_fmax``, ...),
+which CasADi does not declare ``static``, can be inlined and specialised instead of being called through the
+PLT (measured: the start-up's compiled period function about 20 % faster, tests/benchmarks,
+docs/performance.md)."""
+
+OPTIONAL_FLAGS = frozenset({"-fno-semantic-interposition"})
+"""Flags dropped (once per compiler, tested on an empty file) where the compiler does not take them."""
 
 
 class CompilerWarning(UserWarning):
@@ -99,6 +108,7 @@ class CompiledFunction:
 
     # ------------------------------------------------------------------ build
     def _compile_and_load(self, compiler: str, flags) -> None:
+        flags = usable_flags(compiler, tuple(flags))
         cache = CompileCache()
         build_flags = " ".join(flags) + " | link -shared -lm"
         key = cache_key(self.f.serialize(), build_flags, ca.CasadiMeta.version(), compiler_identity(compiler))
@@ -198,3 +208,26 @@ class CompiledFunction:
         if shaped:
             return [o.reshape((r, c), order="F") for o, (r, c) in zip(out, self.shape_out)]
         return out
+
+
+def usable_flags(compiler: str, flags: tuple[str, ...]) -> tuple[str, ...]:
+    """``flags`` without the :data:`OPTIONAL_FLAGS` that ``compiler`` rejects (the others are kept as given)."""
+    return tuple(f for f in flags if f not in OPTIONAL_FLAGS or _accepts(compiler, f))
+
+
+@cache
+def _accepts(compiler: str, flag: str) -> bool:
+    """True if ``compiler`` compiles an empty C file with ``flag`` (warnings count as rejection)."""
+    with tempfile.TemporaryDirectory(prefix="workbench-flag-") as work:
+        src = Path(work) / "probe.c"
+        src.write_text("int workbench_probe(void) { return 0; }\n")
+        try:
+            proc = subprocess.run(
+                [compiler, "-c", "-fPIC", "-Werror", flag, "-o", str(Path(work) / "probe.o"), str(src)],
+                capture_output=True,
+                text=True,
+                timeout=60,
+            )
+        except (OSError, subprocess.SubprocessError):
+            return False
+        return proc.returncode == 0

@@ -168,3 +168,16 @@ def test_loading_a_library_leaves_the_processor_floating_point_state_alone(tmp_p
     out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, cwd=ROOT)
     assert out.returncode == 0, out.stderr
     assert float(out.stdout) == pytest.approx(2.2250738585072014e-308 / 4, rel=1e-12)
+
+
+def test_optional_flags_the_compiler_rejects_are_dropped(monkeypatch):
+    import workbench.codegen as codegen
+    from workbench.compile_cache import resolve_compiler
+
+    cc = resolve_compiler()
+    if cc is None:
+        pytest.skip("no C compiler")
+    bogus = "-fworkbench-no-such-flag"
+    monkeypatch.setattr(codegen, "OPTIONAL_FLAGS", codegen.OPTIONAL_FLAGS | {bogus})
+    assert codegen.usable_flags(cc, ("-O2", bogus)) == ("-O2",)
+    assert codegen.usable_flags(cc, ("-O2", "-fno-such-mandatory-flag")) == ("-O2", "-fno-such-mandatory-flag")

@@ -4,20 +4,37 @@ Prints, measured in this process:
 * wall time and real-time factor of the compiled fast path (sampled RK4),
   and the process's peak memory;
 * its error against a tight-tolerance reference (the slow reference loop:
-  one CVODES call per control period, rtol = atol = 1e-9) over a segment:
-  RMS of the carrier-torque difference relative to the carrier torque's RMS;
-* time per simulated second of the fast path, of the slow reference loop,
-  and of scipy solve_ivp (LSODA) on the same equations (one call per
-  control period, controller sampled in Python), and the ratios.
+  one CVODES call per control period, rtol = atol = 1e-9) over the first
+  ``--ref-segment`` seconds (default 1 s, which includes the first crossing
+  of the gear resonance): RMS of the carrier-torque difference relative to
+  the carrier torque's RMS, and relative to the RMS of its oscillation about
+  its 10 ms running mean (centred moving average; the same second);
+* time per simulated second of the fast path (the full run), of the slow
+  reference loop (over the reference segment) and of scipy solve_ivp (LSODA)
+  on the same equations (one call per control period, controller sampled in
+  Python) over the shorter ``--segment`` from t = 0 (default 0.05 s: LSODA
+  takes some 15 s per simulated second), and the ratios.
 
-    python tests/benchmarks/bench_startup_coupled.py [--t-end 7] [--segment 0.05]
+The reference loop takes some 30-60 s per simulated second on a 2-core
+machine, so the default reference second costs about a minute.
+
+``--json FILE`` writes ``realtime_factor`` (fast-path wall time / simulated
+time), ``ratio_vs_scipy`` and ``ratio_vs_reference`` (time per simulated
+second of the LSODA loop resp. the reference loop over that of the fast
+path), ``error_pct_of_oscillation`` (the carrier-torque error above, %) and
+``peak_rss_GiB`` (the process's peak resident memory at the end), with the
+segments they were measured on.
+
+    python tests/benchmarks/bench_startup_coupled.py [--t-end 7] [--segment 0.05] [--ref-segment 1] [--json FILE]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import resource
 import time
+from pathlib import Path
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -54,11 +71,21 @@ def lsoda_segment(system, t_end, fs, control_rate):
     return time.perf_counter() - t0
 
 
+def running_mean(v: np.ndarray, n: int) -> np.ndarray:
+    """Centred moving average over ``n`` samples (shorter windows at the ends)."""
+    c = np.concatenate([[0.0], np.cumsum(v)])
+    i = np.arange(len(v))
+    lo, hi = np.maximum(i - n // 2, 0), np.minimum(i - n // 2 + n, len(v))
+    return (c[hi] - c[lo]) / (hi - lo)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--t-end", type=float, default=7.0)
     ap.add_argument("--fs", type=float, default=80e3)
-    ap.add_argument("--segment", type=float, default=0.05, help="length of the reference and LSODA segments, s")
+    ap.add_argument("--segment", type=float, default=0.05, help="length of the LSODA segment, s")
+    ap.add_argument("--ref-segment", type=float, default=1.0, help="length of the reference segment, s")
+    ap.add_argument("--json", type=Path, help="write the headline numbers to this file")
     a = ap.parse_args()
     pr = startup_problem()
     sys_ = pr.system("dynamic")
@@ -77,22 +104,53 @@ def main():
     )
     print(f"  peak memory of this process: {peak:.2f} GiB")
 
-    seg = a.segment
-    fast = pr.run("dynamic", t_end=seg, fs=a.fs)
+    seg = min(a.ref_segment, a.t_end)
+    fast = res.t <= seg + 0.5 / a.fs  # the fast path over the reference segment: the same run
     t0 = time.perf_counter()
     ref = pr.run("dynamic", t_end=seg, fs=a.fs, solver=pr.solver("cvodes", rtol=1e-9, atol=1e-9))
     wall_ref = time.perf_counter() - t0
-    e = fast["carrier.torque"] - ref["carrier.torque"]
-    rms = np.sqrt(np.mean(ref["carrier.torque"] ** 2))
+    tq_ref = ref["carrier.torque"]
+    e = res["carrier.torque"][fast] - tq_ref
+    rms_e = np.sqrt(np.mean(e**2))
+    rms = np.sqrt(np.mean(tq_ref**2))
+    osc = tq_ref - running_mean(tq_ref, int(round(0.01 * a.fs)))
+    rms_osc = np.sqrt(np.mean(osc**2))
     print(
-        f"  error vs reference over the first {seg:g} s: carrier torque RMS difference {np.sqrt(np.mean(e**2)):.3e} N m "
-        f"= {100 * np.sqrt(np.mean(e**2)) / rms:.4f} % of its RMS; max |mesh force difference| "
-        f"{np.max(np.abs(fast['gear.sp1.force'] - ref['gear.sp1.force'])):.3e} N"
+        f"  error vs reference over the first {seg:g} s: carrier torque RMS difference {rms_e:.3e} N m "
+        f"= {100 * rms_e / rms:.4f} % of its RMS; max |mesh force difference| "
+        f"{np.max(np.abs(res['gear.sp1.force'][fast] - ref['gear.sp1.force'])):.3e} N"
     )
-    wall_lsoda = lsoda_segment(sys_, seg, a.fs, pr.settings.control_rate)
-    per = {"fast path": wall / a.t_end, "reference loop (CVODES)": wall_ref / seg, "scipy LSODA loop": wall_lsoda / seg}
+    print(
+        f"  carrier torque oscillation about its 10 ms running mean: RMS {rms_osc:.3e} N m; "
+        f"error = {100 * rms_e / rms_osc:.4f} % of it"
+    )
+    lseg = a.segment
+    wall_lsoda = lsoda_segment(sys_, lseg, a.fs, pr.settings.control_rate)
+    per = {
+        "fast path": wall / a.t_end,
+        "reference loop (CVODES)": wall_ref / seg,
+        "scipy LSODA loop": wall_lsoda / lseg,
+    }
+    spans = {"fast path": a.t_end, "reference loop (CVODES)": seg, "scipy LSODA loop": lseg}
     for k, v in per.items():
-        print(f"  {k:26s}: {v:8.3f} s per simulated second  (ratio to fast path {v / per['fast path']:.1f})")
+        print(
+            f"  {k:26s}: {v:8.3f} s per simulated second over {spans[k]:g} s  "
+            f"(ratio to fast path {v / per['fast path']:.1f})"
+        )
+    if a.json is not None:
+        out = {
+            "realtime_factor": wall / a.t_end,
+            "ratio_vs_scipy": per["scipy LSODA loop"] / per["fast path"],
+            "ratio_vs_reference": per["reference loop (CVODES)"] / per["fast path"],
+            "error_pct_of_oscillation": 100 * rms_e / rms_osc,
+            "peak_rss_GiB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024**2,
+            "t_end_s": a.t_end,
+            "reference_segment_s": seg,
+            "lsoda_segment_s": lseg,
+            "wall_s": {"fast_path": wall, "reference": wall_ref, "lsoda": wall_lsoda},
+        }
+        a.json.write_text(json.dumps(out, indent=2) + "\n")
+        print(f"  wrote {a.json}")
 
 
 if __name__ == "__main__":

@@ -5,13 +5,15 @@ Layout of a streamed run (format :data:`STREAM_FORMAT`), one HDF5 group per run:
 * group attributes ``format``, ``meta`` (JSON), ``channels`` (JSON list, the
   channel order), ``fs_Hz`` (the run's output rate) and ``samples`` (output
   samples of the run, t = 0 … t_end);
-* ``channels/<name>``: one chunked, compressed, resizable 1-D dataset per
-  channel (``/`` in a name stored as ``|``) with attributes ``name``, ``unit``,
-  ``first_index`` and ``step``: stored sample k is the run's output sample
-  ``first_index + k · step``, at the time ``(first_index + k · step) / fs_Hz``
-  (the time is not stored, it is exact). A channel stored at a lower rate has
-  ``step`` = the decimation factor and was filtered
-  (:mod:`workbench.decimation`); ``float32`` storage is a dataset dtype.
+* ``channels/step<q>``: the channels stored every ``q``-th output sample, as
+  one 2-D dataset (stored samples × channels) with attributes ``names`` and
+  ``units`` (JSON lists, its columns), ``first_index`` and ``step`` = q: stored
+  sample k is the run's output sample ``first_index + k · q``, at the time
+  ``(first_index + k · q) / fs_Hz`` (the time is not stored, it is exact).
+  It is chunked one channel wide (``chunk`` samples × 1) and compressed, so a
+  channel is read without touching the others, and a block of the run is
+  written in one call. A channel stored at a lower rate (q > 1) was filtered
+  (:mod:`workbench.decimation`); ``float32`` storage is the dataset's type.
 
 :class:`ResultWriter` appends blocks of rows as the run delivers them, so a
 run's memory is bounded by its block size, not by its length.
@@ -39,13 +41,13 @@ STREAM_FORMAT = "drivetrain-workbench results 2"
 CACHE_BYTES = 256 * 2**20
 """Bytes of recently read channels a lazily read result keeps in memory."""
 
-COMPRESSIONS = ("gzip", "lzf", "none")
-"""Dataset compressions a recording may use."""
-
-
-def dataset_name(channel: str) -> str:
-    """The HDF5 dataset name of a channel (``/`` would make a subgroup)."""
-    return channel.replace("/", "|")
+COMPRESSION_OPTIONS: dict[str, dict] = {
+    "gzip": {"compression": "gzip", "compression_opts": 1, "shuffle": True},
+    "lzf": {"compression": "lzf", "shuffle": True},
+    "none": {},
+}
+"""h5py dataset options of each compression a recording may use."""
+COMPRESSIONS = tuple(COMPRESSION_OPTIONS)
 
 
 @dataclass(frozen=True)
@@ -105,7 +107,10 @@ class ResultWriter:
         self.path, self.group, self.fs = Path(path), group, float(fs)
         self.names = [n for n, _ in channels]
         steps = dict(steps or {})
-        self.file = h5py.File(self.path, "a")
+        width = np.dtype(dtype).itemsize
+        # every channel's open chunk stays in the chunk cache until it is full, so it is compressed once
+        cache = max(2**20, int(1.25 * chunk * width * len(self.names)))
+        self.file = h5py.File(self.path, "a", rdcc_nbytes=cache, rdcc_nslots=max(521, 10 * len(self.names) + 1))
         root = self.file
         if group:
             if group in root:
@@ -123,47 +128,40 @@ class ResultWriter:
         self.g.attrs["samples"] = 0
         self.g.attrs["meta"] = "{}"
         chans = self.g.create_group("channels")
-        opts: dict = {
-            "gzip": {"compression": "gzip", "compression_opts": 1, "shuffle": True},
-            "lzf": {"compression": "lzf", "shuffle": True},
-            "none": {},
-        }[compression]
-        self.datasets = []
+        opts = COMPRESSION_OPTIONS[compression]
         by_step: dict[int, list[int]] = {}
-        for col, (name, unit) in enumerate(channels):
-            q = int(steps.get(name, 1))
+        for col, name in enumerate(self.names):
+            by_step.setdefault(int(steps.get(name, 1)), []).append(col)
+        self.groups: list[tuple[np.ndarray, Decimator, h5py.Dataset]] = []
+        for q, cols in sorted(by_step.items()):
             d = chans.create_dataset(
-                dataset_name(name), shape=(0,), maxshape=(None,), dtype=dtype, chunks=(chunk,), **opts
+                f"step{q}",
+                shape=(0, len(cols)),
+                maxshape=(None, len(cols)),
+                dtype=dtype,
+                chunks=(chunk, 1),
+                **opts,
             )
-            d.attrs["name"], d.attrs["unit"], d.attrs["first_index"], d.attrs["step"] = name, unit, 0, q
-            self.datasets.append(d)
-            by_step.setdefault(q, []).append(col)
-        self.groups = [(np.array(cols), Decimator(q, len(cols))) for q, cols in sorted(by_step.items())]
+            d.attrs["names"] = json.dumps([self.names[c] for c in cols])
+            d.attrs["units"] = json.dumps([channels[c][1] for c in cols])
+            d.attrs["first_index"], d.attrs["step"] = 0, q
+            self.groups.append((np.array(cols), Decimator(q, len(cols)), d))
         self.samples = 0
 
     def append(self, rows: np.ndarray) -> None:
         """Write the next output samples (rows × channels, in the channel order)."""
         rows = np.asarray(rows)
-        for cols, dec in self.groups:
-            self._write(cols, dec.push(rows[:, cols]))
+        for cols, dec, d in self.groups:
+            append_rows(d, dec.push(rows[:, cols]))
         self.samples += len(rows)
-
-    def _write(self, cols: np.ndarray, block: np.ndarray) -> None:
-        if not len(block):
-            return
-        for j, col in enumerate(cols):
-            d = self.datasets[col]
-            n = d.shape[0]
-            d.resize((n + len(block),))
-            d[n:] = block[:, j]
 
     def close(self, meta: Mapping) -> None:
         """Flush the filters' last samples, write the metadata and close the file."""
         from workbench.results import json_default
 
         try:
-            for cols, dec in self.groups:
-                self._write(cols, dec.finish())
+            for _, dec, d in self.groups:
+                append_rows(d, dec.finish())
             self.g.attrs["samples"] = self.samples
             self.g.attrs["meta"] = json.dumps(dict(meta), default=json_default)
         finally:
@@ -177,6 +175,14 @@ class ResultWriter:
             pass
 
 
+def append_rows(d, block: np.ndarray) -> None:
+    """Append rows to a resizable 2-D dataset."""
+    if len(block):
+        n = d.shape[0]
+        d.resize((n + len(block), d.shape[1]))
+        d[n:] = block
+
+
 def copy_run(files: FileChannels, path: Path, group: str | None, meta: Mapping) -> Path:
     """Write the channels of ``files`` (within its window, as stored: decimated channels stay so) into
     ``group`` of ``path`` in blocks, so memory stays bounded; returns the path."""
@@ -186,17 +192,16 @@ def copy_run(files: FileChannels, path: Path, group: str | None, meta: Mapping) 
     if same:
         raise InputError("path", f"cannot write a window of {path} [{group}] over itself; save it elsewhere")
     names = list(files)
-    writer = ResultWriter(path, group, [(n, files.units.get(n, "")) for n in names], files.fs)
+    steps = {n: files.grids[n].step for n in names}
+    writer = ResultWriter(path, group, [(n, files.units.get(n, "")) for n in names], files.fs, steps)
     try:
-        for n, d in zip(names, writer.datasets):
-            g = files.grid(n)
-            d.attrs["first_index"], d.attrs["step"] = g.first - files.window[0], g.step
+        for cols, _, d in writer.groups:
+            members = [names[c] for c in cols]
+            g = files.grid(members[0])
+            d.attrs["first_index"] = g.first - files.window[0]
             for k0 in range(0, g.length, COPY_BLOCK):
-                v = files.read(n, k0, k0 + COPY_BLOCK)
-                m = d.shape[0]
-                d.resize((m + len(v),))
-                d[m:] = v
-        writer.groups = []  # the samples are stored as they were: nothing to filter
+                append_rows(d, np.column_stack([files.read(n, k0, k0 + COPY_BLOCK) for n in members]))
+        writer.groups = [(cols, Decimator(1, len(cols)), d) for cols, _, d in writer.groups]  # nothing to filter
         writer.samples = files.window[1] - files.window[0]
     except BaseException:
         writer.abandon()
@@ -225,16 +230,17 @@ class FileChannels(Mapping):
             self.fs = float(g.attrs["fs_Hz"])
             self.samples = int(g.attrs["samples"])
             order = json.loads(g.attrs["channels"])
-            stored = {str(d.attrs["name"]): d for d in g["channels"].values()}
-            missing = [n for n in order if n not in stored]
+            self.location: dict[str, tuple[str, int]] = {}
+            self.units, self.grids = {}, {}
+            for key, d in g["channels"].items():
+                first, step = int(d.attrs["first_index"]), int(d.attrs["step"])
+                for j, (n, u) in enumerate(zip(json.loads(d.attrs["names"]), json.loads(d.attrs["units"]))):
+                    self.location[n] = (key, j)
+                    self.units[n] = u
+                    self.grids[n] = Grid(first, step, int(d.shape[0]))
+            missing = [n for n in order if n not in self.location]
             if missing:
                 raise InputError(str(path), f"result group lists channels it does not hold: {missing[:5]}")
-            self.units = {n: str(stored[n].attrs["unit"]) for n in order}
-            self.grids = {
-                n: Grid(int(stored[n].attrs["first_index"]), int(stored[n].attrs["step"]), int(stored[n].shape[0]))
-                for n in order
-            }
-            self.dtypes = {n: stored[n].dtype for n in order}
             self.meta = json.loads(g.attrs["meta"])
         self.order = order
         self.window = (0, self.samples) if window is None else window
@@ -266,9 +272,10 @@ class FileChannels(Mapping):
         w0, w1 = g.index_range(*self.window)
         a = w0 if k0 is None else w0 + k0
         b = w1 if k1 is None else min(w1, w0 + k1)
+        key, j = self.location[name]
         with h5py.File(self.path, "r") as root:
             grp = root[self.group] if self.group else root
-            return np.asarray(grp["channels"][dataset_name(name)][a:b], dtype=float)
+            return np.asarray(grp["channels"][key][a:b, j], dtype=float)
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name not in self.grids:

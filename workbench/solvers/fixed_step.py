@@ -79,19 +79,21 @@ class RK4(BackendOptions):
         return _run(self, setup, rec, progress)
 
 
-def rk4_steps(f: ca.Function, t0, x, p, u, h: float, n: int, mask=None):
+def rk4_steps(f: ca.Function, t0, x, p, u, h: float, n: int, mask=None, k1=None):
     """``n`` classical RK4 steps of ``dx/dt = mask · f(t, x, p, u)`` from (t0, x), step h (s), u held.
 
     ``mask`` (0/1 per state, optional) freezes states, e.g. a digital
-    controller's between its samples.
+    controller's between its samples. ``k1`` (optional): f(t0, x, p, u), already
+    evaluated by the caller (unmasked), for the first step.
     """
 
     def g(t, xx):
         return f(t, xx, p, u) if mask is None else mask * f(t, xx, p, u)
 
+    first = k1
     for i in range(n):
         ti = t0 + i * h
-        k1 = g(ti, x)
+        k1 = g(ti, x) if i or first is None else (first if mask is None else mask * first)
         k2 = g(ti + h / 2, x + h / 2 * k1)
         k3 = g(ti + h / 2, x + h / 2 * k2)
         k4 = g(ti + h, x + h * k3)
@@ -100,9 +102,14 @@ def rk4_steps(f: ca.Function, t0, x, p, u, h: float, n: int, mask=None):
 
 
 def expanded(f: ca.Function) -> ca.Function:
-    """``f`` expanded to SX where possible (faster to evaluate and to generate), else as it is."""
+    """``f`` expanded to SX where possible (faster to evaluate and to generate), else as it is.
+
+    With common subexpressions merged: the assembly substitutes each signal definition on its own,
+    so an expression used by several outputs (a mesh force in the carrier torque, the bearing
+    forces, the per-mesh torques) is copied into each; the start-up's 108 recorded outputs take
+    1,832 instead of 9,252 operations (docs/performance.md)."""
     try:
-        return f.expand()
+        return f.expand(f.name(), {"cse": True})
     except RuntimeError:
         return f
 

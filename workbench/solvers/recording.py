@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import fnmatch
 import math
+import time
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -207,6 +208,8 @@ class Recorder:
             )
             self.sink = StreamSink(writer, ny)
         self.done = 0
+        self.record_s = 0.0
+        """Wall time spent recording (checks, inputs, filtering, writing), s."""
         self.write(0, setup.first_outputs()[None, :])
 
     def buffer(self, k: int, m: int) -> np.ndarray:
@@ -247,12 +250,14 @@ class Recorder:
     def _record(self, k: int, m: int, rows: np.ndarray) -> None:
         if m <= 0:
             return
+        t0 = time.perf_counter()
         for n, c in self.clamp_cols:
             v = rows[:m, c]
             self.clamp_count[n] += int(np.count_nonzero(v > 0.0))
             self.clamp_max[n] = max(self.clamp_max[n], float(np.max(v)))
         self.sink.commit(k, m, self.setup.inputs(k, k + m))
         self.done = k + m
+        self.record_s += time.perf_counter() - t0
 
     def clamping(self, n: int) -> dict:
         """How long and how far each clamp monitor was active over ``n`` samples (see :func:`table_clamping`)."""
@@ -272,6 +277,7 @@ class Recorder:
         if n < self.done and isinstance(self.sink, StreamSink):
             raise RuntimeError(f"a streamed run keeps its {self.done} committed rows, not {n}")
         clamping = self.clamping(n)
+        stats = dict(stats) | {"record_s": self.record_s}
         meta = run_meta(s.system, s.p, options, stats, wall, n, s.meta, failed, clamping)
         if self.first_bad is not None and self.nonfinite_mode == "warn":
             meta["nonfinite"] = {"first_channel": self.first_bad[1], "first_time_s": self.first_bad[0] / s.fs}
@@ -296,8 +302,9 @@ class Recorder:
             self.sink.writer.abandon()
 
 
-STATS_KEYS = ("wall_time_s", "output_samples", "steps", "rhs_evaluations", "integrator_calls")
-"""Statistics every backend reports (``None`` where a backend cannot count one)."""
+STATS_KEYS = ("wall_time_s", "output_samples", "steps", "rhs_evaluations", "integrator_calls", "record_s")
+"""Statistics every run reports (``None`` where a backend cannot count one); ``record_s`` is the part of the wall
+time spent recording (checks, inputs, filtering, writing a streamed file)."""
 
 
 def run_meta(

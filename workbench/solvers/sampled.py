@@ -217,18 +217,30 @@ def period_function(
     # sample: commands and the controller's Euler step, with the currently applied holds
     u0 = lay.u_full(Uext[:, 0] if ne else [], Pend)
     cmd = commands(Tk, X, P, u0)
-    x_step = X + Ts * (1 - mask) * f(Tk, X, P, u0)
+    f0 = f(Tk, X, P, u0)
+    x_step = X + Ts * (1 - mask) * f0
     held = Pend if delay == 1 else cmd  # with delay 0 the new command acts at once
     dt = Ts / m
     h = dt / substeps
     xs, ys, xk = [], [], X
+    # Where nothing changes between an output instant and the next step (no external inputs, inside a
+    # period), the outputs and the next step's first stage k1 = f(t, x) are one CSE'd function, and at
+    # the period's start (delay 1) the controller's f(t_k, x, u0) is the first step's k1.
+    fuse = ne == 0 and delay == 1 and f.is_a("SXFunction") and y.is_a("SXFunction")
+    fy = ca.Function("f_and_y", f.sx_in(), [*f.call(f.sx_in()), *y.call(f.sx_in())], {"cse": True}) if fuse else None
+    k1 = f0 if fuse else None
     for j in range(m):
         uj = lay.u_full(Uext[:, j] if ne else [], held)
-        xk = rk4_steps(f, Tk + j * dt, xk, P, uj, h, substeps, mask)
+        xk = rk4_steps(f, Tk + j * dt, xk, P, uj, h, substeps, mask, k1=k1)
         if j == m - 1:
             xk = mask * xk + (1 - mask) * x_step  # the controller's states take their step at the period's end
+            ys.append(y(Tk + (j + 1) * dt, xk, P, uj))
+        elif fy is not None:
+            k1, yj = fy(Tk + (j + 1) * dt, xk, P, uj)
+            ys.append(yj)
+        else:
+            ys.append(y(Tk + (j + 1) * dt, xk, P, uj))
         xs.append(xk)
-        ys.append(y(Tk + (j + 1) * dt, xk, P, uj))
     return ca.Function(
         "control_period",
         [X, Pend, Tk, P, Uext],

@@ -198,9 +198,21 @@ def cmd_run(args) -> int:
                 raise
             except InputError as err:
                 raise InputError(RUN_FLAGS.get(err.field, err.field), err.message) from None
-        summary = problem.summary(runs)
+        try:
+            summary = problem.summary(runs)
+            with interrupts.deferred_signals():
+                problem.report(runs, summary, folder.staging)
+        except (Exception, KeyboardInterrupt) as err:  # the runs are done: keep them, whatever failed after
+            folder.discard_staged()
+            kept = save_partial(folder, "results-failed.h5", runs, cases[-1], None)
+            if isinstance(err, KeyboardInterrupt):
+                setattr(err, "saved", kept)  # noqa: B010
+                raise
+            raise WorkbenchError(
+                f"every case ran, but the summary or report failed ({type(err).__name__}: {err}); "
+                f"the runs are in {kept}, the earlier summary and report are unchanged"
+            ) from err
         with interrupts.deferred_signals(), writing(folder, runs):  # the new set is written whole, or not at all
-            problem.report(runs, summary, folder.staging)
             (folder.staging / "summary.json").write_text(strict_json(summary))
             if streams:
                 folder.stage(stream, "results.h5")

@@ -83,6 +83,11 @@ class OutputFolder:
         self._committed = True
         return moved
 
+    def discard_staged(self) -> None:
+        """Remove everything staged so far (a report that failed half-way must not replace the earlier one)."""
+        shutil.rmtree(self.staging, ignore_errors=True)
+        self.staging.mkdir()
+
     def stage(self, src: Path, name: str) -> Path:
         """Move a file (e.g. from :attr:`scratch`) into the staging folder as ``name``; returns its staged path."""
         dst = self.staging / name

@@ -38,7 +38,7 @@ from workbench.errors import InputError, unknown_name
 STREAM_FORMAT = "drivetrain-workbench results 2"
 """Format attribute of a streamed result group (time defined by index grids)."""
 
-CACHE_BYTES = 256 * 2**20
+CACHE_BYTES = 128 * 2**20
 """Bytes of recently read channels a lazily read result keeps in memory."""
 
 COMPRESSION_OPTIONS: dict[str, dict] = {
@@ -290,11 +290,18 @@ class FileChannels(Mapping):
             self._cache.popitem(last=False)
         return v
 
+    def __contains__(self, name: object) -> bool:  # Mapping's would read the channel
+        return name in self.grids
+
     def __iter__(self) -> Iterator[str]:
         return iter(self.order)
 
     def __len__(self) -> int:
         return len(self.order)
+
+    def cached(self) -> list[str]:
+        """The channels held in memory now."""
+        return list(self._cache)
 
     def nbytes(self) -> int:
         """Bytes the channels take when loaded as float64 (nothing is read)."""

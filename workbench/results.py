@@ -150,6 +150,17 @@ class Results:
         InputError
             If ``t`` lies outside the result's time span.
         """
+        files = self.files
+        if files is not None and name in files.grids and name not in files.cached():
+            from workbench.result_file import Grid
+
+            g = files.grid(name)  # read the two samples around t only
+            first, last = g.first / files.fs, (g.first + g.step * (g.length - 1)) / files.fs
+            if not (g.length and first <= t <= last):
+                raise InputError("t", f"time {t!r} s is outside the result, which spans [{first:g}, {last:g}] s")
+            k = min(max(int((t * files.fs - g.first) // g.step) - 1, 0), max(g.length - 3, 0))
+            tt = Grid(g.first + k * g.step, g.step, min(3, g.length - k)).times(files.fs)
+            return float(np.interp(t, tt, files.read(name, k, k + len(tt))))
         tt = self.time(name)
         if not tt[0] <= t <= tt[-1]:
             raise InputError("t", f"time {t!r} s is outside the result, which spans [{tt[0]:g}, {tt[-1]:g}] s")

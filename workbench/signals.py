@@ -117,6 +117,10 @@ def _int_at_least(field: str, value, low: int) -> int:
 
 
 # --------------------------------------------------------------------------- STFT core
+STFT_BLOCK = 512
+"""Slices of a short-time FFT computed together."""
+
+
 def _stft(x: np.ndarray, fs: float, nperseg: int, hop: int, window, oversample: int, detrend, scaling: str = "peak"):
     """Magnitude STFT over full windows only (no edge padding).
 
@@ -136,11 +140,12 @@ def _stft(x: np.ndarray, fs: float, nperseg: int, hop: int, window, oversample: 
     p1 = (x.size - nperseg + mid) // hop + 1  # one past the last full slice
     if p1 <= p0:
         return None
-    if detrend is None:
-        z = sft.stft(x, p0=p0, p1=p1)
-    else:
-        z = sft.stft_detrend(x, detrend, p0=p0, p1=p1)
-    mag = np.abs(z)
+    blocks = []  # slices in blocks, so the complex intermediate stays small for a long signal
+    for a in range(p0, p1, STFT_BLOCK):
+        b = min(p1, a + STFT_BLOCK)
+        z = sft.stft(x, p0=a, p1=b) if detrend is None else sft.stft_detrend(x, detrend, p0=a, p1=b)
+        blocks.append(np.abs(z))
+    mag = np.concatenate(blocks, axis=1)
     if scaling == "rms":
         mag = mag / math.sqrt(2.0)
     centres = np.arange(p0, p1) * hop

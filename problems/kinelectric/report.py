@@ -82,7 +82,8 @@ def write_startup_report(problem, runs: dict[str, Results], summary: dict, out_d
     if "dynamic" in runs:
         written += _gear_figures(problem, runs, out_dir)
         res = runs["dynamic"]
-        track = f0_track(problem.system("dynamic"), res) if res.t[-1] >= 0.4 else None
+        driven = frozenset(res.meta.get("scenario", {}).get("inputs", {}))  # the run's own system
+        track = f0_track(problem.system("dynamic", driven), res) if res.t[-1] >= 0.4 else None
         written += spectrogram_figures(res, track, out_dir)
         if track is not None:
             files, crossings = campbell_figure(res, track, out_dir)
@@ -268,6 +269,10 @@ def _readme(problem, runs: dict[str, Results], summary: dict, track=None, crossi
             "| damping ratio | " + " | ".join(f"{z:.4f}" for z in track["damping_ratio"]) + " |",
             "",
         ]
+        for t_skip, why in track.get("skipped", {}).items():
+            lines += [f"- t = {t_skip:.2f} s left out: {why}"]
+        if track.get("skipped"):
+            lines += [""]
         if crossings:
             lines += ["Predicted times at which an order of the PMSM speed crosses f0(t) (first three):", ""]
             lines += [

@@ -25,13 +25,30 @@ CARRIER_ORDERS = (60, 95, 120, 190)
 """Orders marked in the carrier-torque spectrogram (paper Fig. 11b): cogging 60/120, mesh 95/190."""
 
 
-def f0_track(system, res: Results, times=None) -> dict:
-    """Gear-mode frequency (Hz) and damping at ``times`` (default 12 points over the run)."""
+def f0_track(system, res: Results, times=None) -> dict | None:
+    """Gear-mode frequency (Hz) and damping at ``times`` (default 12 points over the run).
+
+    A time at which no gear mode is found (e.g. a duty cycle at standstill, where the speed
+    loop's rigid-body poles are not separated from the gear mode's) is left out and named
+    under ``"skipped"`` with the reason; with fewer than two times left the track is None.
+    """
     from linearize.studies import eigenfrequency_track
+    from workbench.errors import InputError
 
     if times is None:
         times = np.linspace(0.2, res.t[-1], 12)
-    return eigenfrequency_track(system, res, times, WHEELS, stiffness="mesh-average")
+    parts, skipped = [], {}
+    for tk in np.atleast_1d(times):
+        try:
+            parts.append(eigenfrequency_track(system, res, [float(tk)], WHEELS, stiffness="mesh-average"))
+        except InputError as err:
+            skipped[float(tk)] = str(err)
+    if len(parts) < 2:
+        return None
+    track: dict = {k: np.concatenate([p[k] for p in parts]) for k in ("t", "f_Hz", "damping_ratio")}
+    if skipped:
+        track["skipped"] = skipped
+    return track
 
 
 def spectrogram_figures(res: Results, track: dict | None, out_dir: Path, *, f_max: float = 2000.0) -> list[Path]:

@@ -94,6 +94,11 @@ def test_a_streamed_run_is_the_in_memory_run_and_is_read_lazily(tmp_path):
     w = res.window(0.25, 0.5)
     np.testing.assert_array_equal(w.t, mem.window(0.25, 0.5).t)
     np.testing.assert_array_equal(w["m.speed"], mem.window(0.25, 0.5)["m.speed"])
+    # values at a time read the samples around it only, and interpolate as the whole channel does
+    for t in [0.0, 1e-4, 0.0005, 0.123456, 0.5, 0.9995, 1.0]:
+        assert Results.load(path, "a").at("m.speed", t) == mem.at("m.speed", t)
+    with pytest.raises(InputError, match="outside"):
+        Results.load(path, "a").at("m.speed", 1.01)
     # saved elsewhere (a copy in blocks) and loaded again
     again = Results.load(res.save(tmp_path / "copy.h5", group="b"), "b")
     np.testing.assert_array_equal(again["shaft.twist"], mem["shaft.twist"])

@@ -40,6 +40,25 @@ def _label_line(ax, x, y, text, x_max, y_max, color):
         )
 
 
+MAX_COLUMNS = 2000
+"""Most time columns a spectrogram figure draws (more than a figure has pixels across)."""
+
+
+def display_grid(t_s, f_Hz, db, f_top: float, max_columns: int = MAX_COLUMNS):
+    """What a spectrogram figure draws: the rows up to ``f_top`` (one beyond, so the band is filled) and, for a
+    long run, at most ``max_columns`` columns, each the peak (dB) of the columns it stands for (a peak stays
+    visible). A figure's memory then does not grow with the run's length."""
+    rows = min(len(f_Hz), int(np.searchsorted(f_Hz, f_top, "right")) + 1)
+    f_Hz, db = f_Hz[:rows], db[:rows]
+    n = len(t_s)
+    if n > max_columns:
+        group = -(-n // max_columns)
+        m = n // group * group
+        t_s = t_s[:m].reshape(-1, group).mean(axis=1)
+        db = db[:, :m].reshape(rows, -1, group).max(axis=2)
+    return t_s, f_Hz, db
+
+
 def plot_spectrogram(
     spec: signals.Spectrogram,
     ax=None,
@@ -81,9 +100,10 @@ def plot_spectrogram(
     fig, ax = _axes(ax)
     db = spec.db()
     v_max = float(np.max(db))
+    t_s, f_Hz, db = display_grid(spec.t_s, spec.f_Hz, db, f_top)
     mesh = ax.pcolormesh(
-        spec.t_s,
-        spec.f_Hz,
+        t_s,
+        f_Hz,
         db,
         shading="nearest",
         cmap=cmap,

@@ -174,7 +174,7 @@ class ChunkRunner:
             # Expanded to SX the output function evaluates about twice as fast on a
             # mapped chunk; MX stays where expansion is not possible.
             try:
-                f = f.expand()
+                f = f.expand(f.name(), {"cse": True})  # merged subexpressions (docs/performance.md)
             except RuntimeError:
                 pass
             self._maps[key] = f

@@ -50,6 +50,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import casadi as ca
 
@@ -463,6 +464,17 @@ class Block:
 
     digital: bool = False
     """True for a digital controller: the sampled-data backend samples its states."""
+
+    kind: ClassVar[str | None] = None
+    """The component kind users think in (``"mesh"``, ``"shaft"``, ``"inertia"``, ...), or None.
+
+    It gives every parameter of the block a second, kind-qualified name,
+    ``<kind>.<block name>.<local name>`` (a mesh ``gear.sp1``'s ``D`` is also
+    ``mesh.gear.sp1.D``), which parameter patterns are matched against besides
+    the qualified name (``workbench sweep --param 'mesh.*.D=...'``, docs/sweeps.md).
+    A kind is a single name without dots; a subclass inherits its parent's kind
+    unless it sets its own.
+    """
 
     def __init__(self, name: str, **values):
         self.name = check_name("name", name, dotted=True)

@@ -75,6 +75,8 @@ class IdealGearPair(Block):
         κ, 1/s.
     """
 
+    kind = "gear_pair"
+
     def __init__(
         self, name: str, z1: int, z2: int, *, m_n: float = 2.0e-3, beta: float = 0.0, baumgarte: float = 200.0
     ):

@@ -46,6 +46,8 @@ class Inertia(Block):
         Roles other parts of the workbench read (e.g. ``("planet",)``).
     """
 
+    kind = "inertia"
+
     def __init__(
         self, name: str, J: float, *, angle_scale: float = 1.0e3, speed_scale: float = 1.0e3, tags: tuple[str, ...] = ()
     ):
@@ -243,6 +245,8 @@ class SpringDamper(Block):
         Nominal twist for the solver's error control, rad.
     """
 
+    kind = "spring_damper"
+
     def __init__(self, name: str, c: float, d: float = 0.0, *, twist_scale: float = 1e-3):
         self._scale = twist_scale
         super().__init__(name, c=c, d=d)
@@ -292,6 +296,8 @@ class Damper(Block):
     With ``b`` on a :class:`Fixed` ground it is a viscous brake (a dynamometer
     load ``−d w_a``). Outputs ``torque`` (N m) and ``power`` (W, dissipated, >= 0).
     """
+
+    kind = "damper"
 
     def __init__(self, name: str, d: float):
         super().__init__(name, d=d)

@@ -138,6 +138,8 @@ class GearMesh(Block):
         the force law at every output sample); long runs may leave them out.
     """
 
+    kind = "mesh"
+
     def __init__(
         self,
         name: str,

@@ -94,6 +94,8 @@ class IdealPlanetaryGear(Block):
         Nominal planet angle (rad) and speed (rad/s) for the solver.
     """
 
+    kind = "planetary"
+
     def __init__(
         self,
         name: str,
@@ -266,6 +268,8 @@ class PlanetBearing(Block):
 
     ``force`` is the magnitude of the transverse bearing force (N).
     """
+
+    kind = "bearing"
 
     def __init__(self, name: str, r_carrier: float, m_planet: float = 0.0):
         if not is_positive(r_carrier):

@@ -122,6 +122,8 @@ class Shaft(Block):
         Nominal twist for the solver's error control, rad.
     """
 
+    kind = "shaft"
+
     def __init__(
         self,
         name: str,

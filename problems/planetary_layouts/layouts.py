@@ -294,12 +294,22 @@ class PlanetaryLayoutsProblem:
     t_end: float = 0.5
     fs: float = 2000.0
     solvers: tuple[str, ...] = ("cvodes", "idas")
+    _systems: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def solver(self, name: str | None = None, **settings) -> BackendOptions:
         """CVODES (default) or IDAS at rtol = atol = 1e-8 (the checks' values at that tolerance are in
         reports/planetary-layouts/)."""
         defaults = {"cvodes": CVODES(rtol=1e-8, atol=1e-8), "idas": IDAS(rtol=1e-8, atol=1e-8)}
         return choose_solver(defaults, name, self.name, **settings)
+
+    def system(self, case: str) -> System:
+        """The system of a layout case (built once per problem; its build time is kept for the summary)."""
+        if case not in self._systems:
+            held, gear, n = parse_case(case)
+            t0 = time.perf_counter()
+            system = build(self.layouts, held, gear, n)
+            self._systems[case] = (system, time.perf_counter() - t0)
+        return self._systems[case][0]
 
     def run(
         self,
@@ -308,17 +318,19 @@ class PlanetaryLayoutsProblem:
         t_end: float | None = None,
         fs: float | None = None,
         solver: BackendOptions | None = None,
+        params: dict | None = None,
         progress: Callable[[float, float], None] | None = None,
     ) -> Results:
+        """Simulate one layout (``params`` override the system's parameters, e.g. in a sweep)."""
         held, gear, n = parse_case(case)
-        t0 = time.perf_counter()
-        system = build(self.layouts, held, gear, n)
-        build_s = time.perf_counter() - t0
+        system = self.system(case)
+        build_s = self._systems[case][1]
         res = simulate(
             system,
             self.t_end if t_end is None else t_end,
             self.fs if fs is None else fs,
             solver=solver or self.solver(),
+            params=params,
             progress=progress,
             meta={"problem": self.name, "case": case, "held": held, "gear": gear, "planets": n, "build_s": build_s},
         )

@@ -1,4 +1,5 @@
-"""Command line: ``workbench list``, ``workbench run <problem>``, ``workbench check/run FILE.toml`` and registered commands.
+"""Command line: ``workbench list``, ``workbench run <problem>``, ``workbench check/run FILE.toml``,
+``workbench sweep`` (parameter studies on Dask, :mod:`workbench.sweep`) and registered commands.
 
 ``workbench run kinelectric-startup`` simulates each case of the problem (its
 gear models, layouts, ...; ``--case`` picks some) and writes into the output
@@ -224,6 +225,76 @@ def save_partial(folder: OutputFolder, name: str, runs: dict, case: str, partial
     return folder.path / name
 
 
+def cmd_sweep(args) -> int:
+    from workbench.spec import SpecError
+    from workbench.sweep import sweep
+
+    try:
+        summary = sweep(
+            args.problem,
+            args.param or [],
+            mode=args.mode,
+            cases=args.case,
+            t_end=args.t_end,
+            fs=args.fs,
+            metrics=args.metric or [],
+            out=args.out,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            progress=not args.quiet,
+        )
+    except SpecError as err:
+        return spec_errors(err)
+    failed = [p for p in summary["points"] if p["status"] != "ok"]
+    skipped = sum(p["skipped"] for p in summary["points"])
+    for p in failed:
+        print(f"point {p['folder']} {p['params']} failed: {p['error']}", file=sys.stderr)
+    print(
+        f"{len(summary['points'])} points ({skipped} resumed, {len(failed)} failed) on {summary['workers']} "
+        f"workers in {summary['wall_s']:.1f} s"
+    )
+    for f in summary["written"]:
+        print(f"wrote {f}")
+    return 1 if failed else 0
+
+
+def add_sweep_parser(sub) -> None:
+    """``workbench sweep``: a parameter study on Dask (docs/sweeps.md)."""
+    s = sub.add_parser(
+        "sweep",
+        help="run a problem (or spec file) over a grid of parameter values on Dask (docs/sweeps.md)",
+        description="Run a problem's cases at every point of a parameter grid, on a local Dask cluster or on "
+        "--scheduler; each point's results in OUT/points/<NNN>/, the metrics over the grid in OUT/metrics.nc.",
+    )
+    s.add_argument("problem", help="problem name (see `workbench list`) or a spec file FILE.toml")
+    s.add_argument(
+        "--param",
+        action="append",
+        metavar="NAME=V1,V2,...",
+        help="parameter (qualified name or fnmatch pattern, also matched as <kind>.<block>.<name>, e.g. "
+        "'mesh.*.D') and its values in SI units; repeat for more axes",
+    )
+    mode = s.add_mutually_exclusive_group()
+    mode.add_argument("--grid", dest="mode", action="store_const", const="grid", help="Cartesian product (default)")
+    mode.add_argument("--zip", dest="mode", action="store_const", const="zip", help="point i: the i-th of each list")
+    s.set_defaults(mode="grid")
+    s.add_argument(
+        "--metric",
+        action="append",
+        metavar="KEY",
+        help="summary key to gather, flattened with dots (case.key; with one case the key alone); "
+        "repeat; default every number",
+    )
+    s.add_argument("--case", action="append", default=None, help="run this case only (repeat; default: all)")
+    s.add_argument("--t-end", type=float, default=None, help="end time in s (default: the problem's)")
+    s.add_argument("--fs", type=float, default=None, help="output sampling rate in Hz (default: the problem's)")
+    s.add_argument("--workers", type=int, default=None, help="worker processes of the local cluster (default 2)")
+    s.add_argument("--scheduler", default=None, help="address of a running Dask scheduler, tcp://host:8786")
+    s.add_argument("--out", default=None, help="output folder (default: reports/sweep-<problem>/)")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.set_defaults(func=cmd_sweep)
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="workbench", description="Transient simulation and NVH analysis of electric drivetrains."
@@ -257,6 +328,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=cmd_run)
+    add_sweep_parser(sub)
     c = sub.add_parser("check", help="validate a spec file without running it")
     c.add_argument("file", help="spec file FILE.toml (docs/spec.md)")
     c.set_defaults(func=cmd_check)

@@ -64,6 +64,8 @@ CONNECT_TIMEOUT_S = 5.0
 WORKER_WAIT_S = 10.0
 """s: how long a cluster reached through ``--scheduler`` may take to show its first worker."""
 SPEC_SUFFIX = ".toml"
+UMASK = os.umask(0o022)
+os.umask(UMASK)  # read the process's umask (setting it back at once)
 IN_PROCESS = "in process"
 """A point's compile record when its functions were already compiled in that worker by an earlier point."""
 
@@ -339,6 +341,7 @@ def write_atomic(path: Path, write) -> None:
     """``write(tmp_path)`` into a temporary file beside ``path``, then ``os.replace`` it into place."""
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     os.close(fd)
+    os.chmod(tmp, 0o666 & ~UMASK)  # mkstemp makes it 0600; the final file gets the usual mode
     try:
         write(Path(tmp))
         os.replace(tmp, path)
@@ -773,6 +776,14 @@ def run_sweep(plan: SweepPlan, engine: Engine, *, progress: bool = True) -> dict
                         settle_metrics(row["summary"])
                     if bar is not None:
                         bar.update(1)
+        except KeyboardInterrupt:
+            n = sum(r is not None and r["status"] == "ok" for r in rows)
+            print(
+                f"sweep stopped: {n} of {len(rows)} points are finished in {points_dir}; "
+                "the same command resumes from there",
+                file=sys.stderr,
+            )
+            raise
         finally:
             for fut in pending:
                 fut.cancel()

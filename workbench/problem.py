@@ -5,6 +5,11 @@ implements :class:`Problem`. Problems register under the entry-point group
 ``workbench.problems`` (see ``pyproject.toml``), so the engine finds them
 without importing the ``problems`` package, and a user's own package can add
 problems the same way.
+
+A problem that can be swept (``workbench sweep``, :mod:`workbench.sweep`) also has
+``system(case)`` (the :class:`~workbench.system.System` the case runs, so the sweep can check
+parameter names and ranges before it starts) and takes ``params`` (overrides by qualified
+name) in ``run``.
 """
 
 from __future__ import annotations

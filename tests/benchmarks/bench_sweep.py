@@ -1,0 +1,93 @@
+"""Benchmark: 8 points of a short kinelectric-startup run (dynamic gear) on 2 Dask workers against the same 8 points
+one after another in one process.
+
+Both sides are whole commands in fresh processes, so both pay Python's imports and the problem's build:
+
+* serial: ``python bench_sweep.py --serial OUT`` plans the sweep and calls ``workbench.sweep.run_point`` for
+  each point in its own process (the same work per point as a worker does: run, summary, results.h5);
+* parallel: ``workbench sweep ... --workers 2`` (a LocalCluster of 2 processes, one thread each), which also
+  starts the cluster and writes the sweep's summary.json and metrics.nc.
+
+The compiled code is put into the disk cache first (a one-point warm-up), so neither side compiles. Prints
+both wall times and their ratio (the goal: <= 0.6 on 2 cores); the sweep's own ``wall_s`` (without the
+cluster's start and the imports) is printed too. Not a test: nothing is asserted.
+
+    python tests/benchmarks/bench_sweep.py [--t-end 1.0] [--fs 16000] [--points 8]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+PROBLEM = "kinelectric-startup"
+CASE = "dynamic"
+
+
+def values(n: int) -> str:
+    """n mesh damping factors between 0.02 and 0.2."""
+    return ",".join(f"{0.02 + 0.18 * i / max(n - 1, 1):.4f}" for i in range(n))
+
+
+def serial(out: str, t_end: float, fs: float, n: int) -> None:
+    from workbench.sweep import plan_sweep, run_point
+
+    t0 = time.perf_counter()
+    plan = plan_sweep(PROBLEM, [f"mesh.*.D={values(n)}"], cases=[CASE], t_end=t_end, fs=fs, out=out)
+    rows = [run_point(task) for task in plan.tasks]
+    print(json.dumps({"wall_s": time.perf_counter() - t0, "status": [r["status"] for r in rows]}))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--t-end", type=float, default=1.0)
+    ap.add_argument("--fs", type=float, default=16e3)
+    ap.add_argument("--points", type=int, default=8)
+    ap.add_argument("--serial", default=None, help=argparse.SUPPRESS)
+    a = ap.parse_args()
+    if a.serial:
+        serial(a.serial, a.t_end, a.fs, a.points)
+        return
+    common = ["--case", CASE, "--t-end", str(a.t_end), "--fs", str(a.fs), "--quiet"]
+    load_before = os.getloadavg()[0]
+    with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp:
+        warm = [sys.executable, "-m", "workbench.cli", "sweep", PROBLEM, "--param", "mesh.*.D=0.05", *common]
+        subprocess.run([*warm, "--workers", "1", "--out", f"{tmp}/warm"], check=True, capture_output=True)
+
+        t0 = time.perf_counter()
+        proc = subprocess.run(
+            [sys.executable, __file__, "--serial", f"{tmp}/serial", "--t-end", str(a.t_end), "--fs", str(a.fs),
+             "--points", str(a.points)],
+            check=True, capture_output=True, text=True,
+        )  # fmt: skip
+        t_serial = time.perf_counter() - t0
+        inner = json.loads(proc.stdout.strip().splitlines()[-1])
+
+        t0 = time.perf_counter()
+        cmd = [sys.executable, "-m", "workbench.cli", "sweep", PROBLEM, "--param", f"mesh.*.D={values(a.points)}"]
+        subprocess.run([*cmd, *common, "--workers", "2", "--out", f"{tmp}/parallel"], capture_output=True, check=False)
+        t_parallel = time.perf_counter() - t0
+        summary = json.loads(Path(f"{tmp}/parallel/summary.json").read_text())
+
+    ok = sum(p["status"] == "ok" for p in summary["points"])
+    print(f"{a.points} points of {PROBLEM} [{CASE}], t_end = {a.t_end:g} s, fs = {a.fs:g} Hz")
+    print(f"serial, one process:  {t_serial:6.2f} s  (points run in {inner['wall_s']:.2f} s; {inner['status']})")
+    print(
+        f"dask, 2 workers:      {t_parallel:6.2f} s  (sweep wall_s {summary['wall_s']:.2f} s after the cluster "
+        f"started; {ok} of {len(summary['points'])} ok)"
+    )
+    print(f"ratio parallel/serial: {t_parallel / t_serial:.2f} (goal <= 0.6)")
+    print(
+        f"(1-minute load average before: {load_before:.2f}, after: {os.getloadavg()[0]:.2f}, on {os.cpu_count()} "
+        "cores: other processes' load slows the parallel side more)"
+    )
+
+
+if __name__ == "__main__":
+    main()

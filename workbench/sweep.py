@@ -240,28 +240,45 @@ def check_points(axes: Sequence[Axis], points: Sequence[Mapping[str, float]], sy
 # ---------------------------------------------------------------------------------------- the problem
 @dataclass(frozen=True)
 class ProblemRef:
-    """How a worker finds the problem: a registered name, or a spec file's absolute path."""
+    """How a worker finds the problem: a registered name, or a spec file's absolute path and the SHA-256 of its
+    text (a worker refuses a file that differs, and a changed file is a new problem for the workers' cache)."""
 
     kind: str  # "problem" or "spec"
     ref: str
+    digest: str = ""
 
     @staticmethod
     def of(text: str) -> ProblemRef:
         if text.endswith(SPEC_SUFFIX):
-            return ProblemRef("spec", str(Path(text).resolve()))
+            path = Path(text).resolve()
+            if not path.is_file():
+                raise InputError(text, "spec file not found")
+            return ProblemRef("spec", str(path), hashlib.sha256(path.read_bytes()).hexdigest())
         return ProblemRef("problem", text)
 
     def identity(self) -> str:
         """What a point's hash holds of the problem: the name, or the spec's path and the SHA-256 of its text."""
-        if self.kind == "spec":
-            return f"spec:{self.ref}:{hashlib.sha256(Path(self.ref).read_bytes()).hexdigest()}"
-        return f"problem:{self.ref}"
+        return f"spec:{self.ref}:{self.digest}" if self.kind == "spec" else f"problem:{self.ref}"
 
     def load(self):
-        """Build the problem (a spec is validated; its errors raise ``SpecError``)."""
+        """Build the problem (a spec is validated; its errors raise ``SpecError``).
+
+        Raises
+        ------
+        InputError
+            A spec file whose text is not the one the sweep was planned with (another file at that path on a
+            worker's machine, or the file changed since).
+        """
         if self.kind == "spec":
             from workbench.spec import load_spec
 
+            here = hashlib.sha256(Path(self.ref).read_bytes()).hexdigest()
+            if here != self.digest:
+                raise InputError(
+                    self.ref,
+                    f"this spec file (SHA-256 {here[:12]}...) is not the one the sweep was started with "
+                    f"({self.digest[:12]}...); workers need the same file at the same path",
+                )
             return load_spec(self.ref)
         from workbench.problem import load_problem
 
@@ -583,8 +600,6 @@ def plan_sweep(
         A spec file that does not validate.
     """
     ref = ProblemRef.of(source)
-    if ref.kind == "spec" and not Path(ref.ref).is_file():
-        raise InputError(source, "spec file not found")
     problem = ref.load()
     chosen = tuple(dict.fromkeys(cases)) if cases else tuple(problem.cases)
     for c in chosen:

@@ -1,18 +1,22 @@
-"""Benchmark: 8 points of a short kinelectric-startup run (dynamic gear) on 2 Dask workers against the same 8 points
-one after another in one process.
+"""Benchmark: 8 points of a short kinelectric-startup run on 2 Dask workers against the same 8 points serial.
+
+The points: the dynamic gear, 2 s at 16 kHz (about 1 s of work each), the mesh damping swept.
 
 Both sides are whole commands in fresh processes, so both pay Python's imports and the problem's build:
 
 * serial: ``python bench_sweep.py --serial OUT`` plans the sweep and calls ``workbench.sweep.run_point`` for
   each point in its own process (the same work per point as a worker does: run, summary, results.h5);
 * parallel: ``workbench sweep ... --workers 2`` (a LocalCluster of 2 processes, one thread each), which also
-  starts the cluster and writes the sweep's summary.json and metrics.nc.
+  starts the cluster and writes the sweep's summary.json and metrics.nc;
+* warm cluster: the same command with ``--scheduler`` on a cluster of 2 workers that has run one sweep of the
+  problem before (the workers keep the problem built: what a second sweep on a running cluster costs).
 
 The compiled code is put into the disk cache first (a one-point warm-up), so neither side compiles. Prints
 both wall times and their ratio (the goal: <= 0.6 on 2 cores); the sweep's own ``wall_s`` (without the
-cluster's start and the imports) is printed too. Not a test: nothing is asserted.
+cluster's start and the imports) is printed too. CPU seconds of each side are printed as well: on a machine
+that other jobs load, two workers get less than two cores. Not a test: nothing is asserted.
 
-    python tests/benchmarks/bench_sweep.py [--t-end 1.0] [--fs 16000] [--points 8]
+    python tests/benchmarks/bench_sweep.py [--t-end 2.0] [--fs 16000] [--points 8]
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -44,9 +49,15 @@ def serial(out: str, t_end: float, fs: float, n: int) -> None:
     print(json.dumps({"wall_s": time.perf_counter() - t0, "status": [r["status"] for r in rows]}))
 
 
+def children_cpu() -> float:
+    """CPU seconds (user + system) of the finished child processes so far (their own children included)."""
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--t-end", type=float, default=1.0)
+    ap.add_argument("--t-end", type=float, default=2.0)
     ap.add_argument("--fs", type=float, default=16e3)
     ap.add_argument("--points", type=int, default=8)
     ap.add_argument("--serial", default=None, help=argparse.SUPPRESS)
@@ -60,6 +71,7 @@ def main() -> None:
         warm = [sys.executable, "-m", "workbench.cli", "sweep", PROBLEM, "--param", "mesh.*.D=0.05", *common]
         subprocess.run([*warm, "--workers", "1", "--out", f"{tmp}/warm"], check=True, capture_output=True)
 
+        c0 = children_cpu()
         t0 = time.perf_counter()
         proc = subprocess.run(
             [sys.executable, __file__, "--serial", f"{tmp}/serial", "--t-end", str(a.t_end), "--fs", str(a.fs),
@@ -67,22 +79,48 @@ def main() -> None:
             check=True, capture_output=True, text=True,
         )  # fmt: skip
         t_serial = time.perf_counter() - t0
+        cpu_serial = children_cpu() - c0
         inner = json.loads(proc.stdout.strip().splitlines()[-1])
 
+        c0 = children_cpu()
         t0 = time.perf_counter()
         cmd = [sys.executable, "-m", "workbench.cli", "sweep", PROBLEM, "--param", f"mesh.*.D={values(a.points)}"]
         subprocess.run([*cmd, *common, "--workers", "2", "--out", f"{tmp}/parallel"], capture_output=True, check=False)
         t_parallel = time.perf_counter() - t0
+        cpu_parallel = children_cpu() - c0
         summary = json.loads(Path(f"{tmp}/parallel/summary.json").read_text())
+
+        # a cluster that is already up and has run a sweep of this problem (its workers keep the problem built)
+        from workbench.sweep import Engine
+
+        engine = Engine(workers=2)
+        try:
+            warm_cmd = [*cmd, *common, "--scheduler", engine.address]
+            subprocess.run([*warm_cmd, "--out", f"{tmp}/warm-cluster-1"], capture_output=True, check=False)
+            t0 = time.perf_counter()
+            subprocess.run([*warm_cmd, "--out", f"{tmp}/warm-cluster-2"], capture_output=True, check=False)
+            t_warm = time.perf_counter() - t0
+            warm = json.loads(Path(f"{tmp}/warm-cluster-2/summary.json").read_text())
+        finally:
+            engine.close()
 
     ok = sum(p["status"] == "ok" for p in summary["points"])
     print(f"{a.points} points of {PROBLEM} [{CASE}], t_end = {a.t_end:g} s, fs = {a.fs:g} Hz")
-    print(f"serial, one process:  {t_serial:6.2f} s  (points run in {inner['wall_s']:.2f} s; {inner['status']})")
     print(
-        f"dask, 2 workers:      {t_parallel:6.2f} s  (sweep wall_s {summary['wall_s']:.2f} s after the cluster "
-        f"started; {ok} of {len(summary['points'])} ok)"
+        f"serial, one process:  {t_serial:6.2f} s wall, {cpu_serial:6.2f} s CPU  "
+        f"(points run in {inner['wall_s']:.2f} s; {inner['status']})"
     )
-    print(f"ratio parallel/serial: {t_parallel / t_serial:.2f} (goal <= 0.6)")
+    print(
+        f"dask, 2 workers:      {t_parallel:6.2f} s wall, {cpu_parallel:6.2f} s CPU  "
+        f"(sweep wall_s {summary['wall_s']:.2f} s after the cluster started; {ok} of {len(summary['points'])} ok)"
+    )
+    print(
+        f"dask, warm cluster:   {t_warm:6.2f} s wall  (--scheduler of 2 workers that ran one sweep before; "
+        f"{sum(p['status'] == 'ok' for p in warm['points'])} of {len(warm['points'])} ok)"
+    )
+    print(
+        f"ratio parallel/serial: {t_parallel / t_serial:.2f} (goal <= 0.6); warm cluster/serial: {t_warm / t_serial:.2f}"
+    )
     print(
         f"(1-minute load average before: {load_before:.2f}, after: {os.getloadavg()[0]:.2f}, on {os.cpu_count()} "
         "cores: other processes' load slows the parallel side more)"

@@ -16,6 +16,7 @@ from workbench.components.mechanics import Inertia, SpringDamper, TorqueRamp
 from workbench.errors import InputError
 from workbench.sweep import (
     Engine,
+    ProblemRef,
     match_parameters,
     parse_param,
     plan_sweep,
@@ -290,3 +291,12 @@ def test_derived_parameters_and_kind_aliases():
     assert parse_param(" shaft.c = 1, 2.5e3 ") == ("shaft.c", (1.0, 2500.0))
     axes = resolve_axes(["shaft.c=1,2", "*.J=3,4,5"], {"only": system})
     assert len(points_of(axes, "grid")) == 6
+
+
+def test_a_worker_refuses_a_spec_file_that_is_not_the_planned_one(spec):
+    ref = ProblemRef.of(str(spec))
+    assert ref.load().cases == ("two",)
+    spec.write_text(spec.read_text().replace("c = 500.0", "c = 600.0"))
+    with pytest.raises(InputError, match="not the one the sweep was started with"):
+        ref.load()
+    assert ProblemRef.of(str(spec)).identity() != ref.identity()  # so its points' hashes differ: they rerun

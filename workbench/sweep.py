@@ -453,8 +453,14 @@ def run_point(task: PointTask) -> dict:
     return out
 
 
-def probe_folder(folder: str) -> str | None:
-    """On a worker: None if it can write into ``folder`` (created if missing), else the reason."""
+def probe_folder(folder: str, marker: str) -> str | None:
+    """On a worker: None if it sees ``marker`` (a file the client wrote beside ``folder``: the output folder is
+    the client's) and can write into ``folder`` (created if missing); else the reason."""
+    if not Path(marker).is_file():
+        return (
+            f"{socket.gethostname()} does not see {marker}, which this machine wrote: --out must be on a "
+            "filesystem the workers share, at the same path"
+        )
     try:
         Path(folder).mkdir(parents=True, exist_ok=True)
         tempfile.NamedTemporaryFile(dir=folder, prefix=".probe-").close()
@@ -661,7 +667,11 @@ class Engine:
         if scheduler:
             try:
                 self.client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
-            except (OSError, TimeoutError, ValueError) as err:
+            except ValueError as err:
+                raise InputError(
+                    "--scheduler", f"{scheduler!r} is not a scheduler address ({err}); expected tcp://host:port"
+                ) from None
+            except (OSError, TimeoutError) as err:
                 raise InputError(
                     "--scheduler",
                     f"cannot reach a Dask scheduler at {scheduler} within {CONNECT_TIMEOUT_S:g} s "
@@ -728,7 +738,8 @@ def run_sweep(plan: SweepPlan, engine: Engine, *, progress: bool = True) -> dict
     t0 = time.perf_counter()
     with OutputFolder(plan.out) as folder:
         points_dir = str(plan.out / POINTS_DIR)
-        bad = {w: r for w, r in engine.client.run(probe_folder, points_dir).items() if r}
+        with tempfile.NamedTemporaryFile(dir=plan.out, prefix=".sweep-probe-") as marker:
+            bad = {w: r for w, r in engine.client.run(probe_folder, points_dir, marker.name).items() if r}
         if bad:
             raise InputError("--out", f"workers cannot write into {points_dir}: " + "; ".join(bad.values()))
         rows: list[dict | None] = [None] * len(plan.tasks)
@@ -806,6 +817,8 @@ def run_sweep(plan: SweepPlan, engine: Engine, *, progress: bool = True) -> dict
                 bar.close()
         assert all(r is not None for r in rows)
         final: list[dict] = [r for r in rows if r is not None]
+        if keys is None and plan.metrics:  # no point finished to check them against: as given
+            keys = list(plan.metrics)
         if keys is None:  # default: every numeric key of the finished points, in order of first appearance
             keys = list(dict.fromkeys(k for r in final if r["status"] == "ok" for k in numeric_keys(r["summary"])))
         entries = []

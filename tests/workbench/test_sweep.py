@@ -256,6 +256,8 @@ def test_unreachable_scheduler_names_the_address(spec, tmp_path, capsys):
     out = tmp_path / "o"
     argv = ["sweep", str(spec), "--param", "shaft.c=1", "--scheduler", "tcp://127.0.0.1:9", "--out", str(out)]
     refused(argv, capsys, "--scheduler", "tcp://127.0.0.1:9", "cannot reach")
+    argv[argv.index("tcp://127.0.0.1:9")] = "localhost"
+    refused(argv, capsys, "--scheduler", "'localhost' is not a scheduler address", "tcp://host:port")
     assert not (out / "points").exists()
 
 

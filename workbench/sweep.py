@@ -45,12 +45,15 @@ import itertools
 import json
 import math
 import os
+import signal
 import socket
 import sys
 import tempfile
+import threading
 import time
 import traceback
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -657,6 +660,21 @@ def finished(task: PointTask) -> dict | None:
     return None
 
 
+@contextmanager
+def sigint_ignored() -> Iterator[None]:
+    """SIGINT ignored inside the block (main thread only), so processes started there inherit "ignored": a
+    Ctrl-C in the terminal then stops the sweep through this process (finished points kept, the cluster shut
+    down) instead of killing the workers with a traceback each."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 class Engine:
     """A Dask client on a local cluster (``workers`` processes, one thread each) or on ``scheduler``."""
 
@@ -692,13 +710,14 @@ class Engine:
             import logging
 
             n = 2 if workers is None else workers
-            self.cluster = LocalCluster(
-                n_workers=n,
-                threads_per_worker=1,
-                processes=True,
-                dashboard_address=None,
-                silence_logs=logging.CRITICAL,
-            )
+            with sigint_ignored():  # the workers inherit it: Ctrl-C reaches the whole process group
+                self.cluster = LocalCluster(
+                    n_workers=n,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=None,
+                    silence_logs=logging.CRITICAL,
+                )
             self.client = Client(self.cluster)
             self.address = self.cluster.scheduler_address
 
@@ -805,7 +824,7 @@ def run_sweep(plan: SweepPlan, engine: Engine, *, progress: bool = True) -> dict
         except KeyboardInterrupt:
             n = sum(r is not None and r["status"] == "ok" for r in rows)
             print(
-                f"sweep stopped: {n} of {len(rows)} points are finished in {points_dir}; "
+                f"sweep stopped: {n} of {len(rows)} points had finished (points running then may finish too) in {points_dir}; "
                 "the same command resumes from there",
                 file=sys.stderr,
             )

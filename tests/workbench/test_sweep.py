@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import xarray as xr
 
 from workbench.cli import main
 from workbench.components.mechanics import Inertia, SpringDamper, TorqueRamp
@@ -25,8 +26,6 @@ from workbench.sweep import (
     run_sweep,
 )
 from workbench.system import System
-
-xr = pytest.importorskip("xarray")
 
 J1, C, J2, TORQUE = 0.01, 500.0, 0.5, 2.0
 

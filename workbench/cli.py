@@ -45,7 +45,7 @@ from pathlib import Path
 from workbench import interrupts
 from workbench.errors import InputError, RunInterrupted, SolverError, WorkbenchError
 from workbench.output_folder import OutputFolder, strict_json
-from workbench.problem import Problem, available_problems, load_problem, scenario_inputs
+from workbench.problem import Problem, available_problems, load_problem, scenario_inputs, takes_keyword
 from workbench.solvers import Recording
 
 COMMAND_GROUP = "workbench.commands"
@@ -159,7 +159,7 @@ def cmd_run(args) -> int:
             )
     check_positive_flags(args, {"t_end": "--t-end", "fs": "--fs"})
     solver = solver_from_flags(problem, args)
-    streams = accepts(problem.run, "recording")
+    streams = takes_keyword(problem.run, "recording")
     storage = storage_from_flags(args, problem, streams)
     t_end = args.t_end
     scenario_arg: dict = {}
@@ -267,14 +267,6 @@ def save_partial(folder: OutputFolder, name: str, runs: dict, case: str, partial
                 partial.save(path, group=case.replace("/", "|"))
         folder.commit()
     return folder.path / name
-
-
-def accepts(function, keyword: str) -> bool:
-    """Whether ``function`` takes the keyword argument ``keyword``."""
-    import inspect
-
-    params = inspect.signature(function).parameters
-    return keyword in params or any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
 
 
 def storage_from_flags(args, problem, streams: bool) -> dict:

@@ -129,6 +129,14 @@ def scenario_inputs(problem, case: str) -> dict[str, str]:
     return dict(accepts)
 
 
+def takes_keyword(function: Callable, keyword: str) -> bool:
+    """Whether ``function`` (e.g. a problem's ``run``) takes the keyword argument ``keyword``."""
+    import inspect
+
+    params = inspect.signature(function).parameters
+    return keyword in params or any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
+
+
 def available_problems() -> dict[str, metadata.EntryPoint]:
     """Registered problems by name."""
     return {ep.name: ep for ep in metadata.entry_points(group=ENTRY_POINT_GROUP)}

@@ -59,6 +59,8 @@ from pathlib import Path
 from typing import Any
 
 from workbench.errors import InputError, WorkbenchError
+from workbench.problem import takes_keyword
+from workbench.solvers import Recording
 
 ENGINE = "dask"
 POINTS_DIR = "points"
@@ -421,22 +423,29 @@ def run_point(task: PointTask) -> dict:
     try:
         problem = worker_problem(task.problem)
         runs = {}
+        folder.mkdir(parents=True, exist_ok=True)
+        streams = takes_keyword(problem.run, "recording")  # the runs stream into the point's file as they go
+        stream = folder / ".results.h5.part"
+        stream.unlink(missing_ok=True)
         for case in task.cases:
             system = case_system(problem, case)
             before = compiled_ids(system)
+            extra = {"recording": Recording(stream, group=case.replace("/", "|"))} if streams else {}
             try:
-                runs[case] = problem.run(case, t_end=task.t_end, fs=task.fs, params=task.params[case])
+                runs[case] = problem.run(case, t_end=task.t_end, fs=task.fs, params=task.params[case], **extra)
             finally:  # a run that fails has compiled (or loaded) its code too
                 new = compiled_origins(system, before)
                 out["compiled"][case] = new or [IN_PROCESS]
         out["summary"] = problem.summary(runs)
-        folder.mkdir(parents=True, exist_ok=True)
+        if streams:
+            os.replace(stream, folder / "results.h5")
+        else:
 
-        def save(tmp: Path) -> None:
-            for case, res in runs.items():
-                res.save(tmp, group=case.replace("/", "|"))
+            def save(tmp: Path) -> None:
+                for case, res in runs.items():
+                    res.save(tmp, group=case.replace("/", "|"))
 
-        write_atomic(folder / "results.h5", save)
+            write_atomic(folder / "results.h5", save)
         out["status"] = "ok"
     except Exception as err:  # any failure of the point is recorded; the sweep goes on
         out["error"] = f"{type(err).__name__}: {err}"
@@ -449,6 +458,7 @@ def run_point(task: PointTask) -> dict:
         folder.mkdir(parents=True, exist_ok=True)
         if out["status"] != "ok":
             (folder / "results.h5").unlink(missing_ok=True)  # an earlier point's result would not be this one's
+            (folder / ".results.h5.part").unlink(missing_ok=True)
         text = strict_json(out)
         write_atomic(folder / "summary.json", lambda tmp: tmp.write_text(text))
     except Exception as err:

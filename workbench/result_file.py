@@ -299,6 +299,15 @@ class FileChannels(Mapping):
     def __len__(self) -> int:
         return len(self.order)
 
+    def dtypes_of(self, name: str) -> np.dtype:
+        """The storage type of a channel (float64 or float32)."""
+        import h5py
+
+        key, _ = self.location[name]
+        with h5py.File(self.path, "r") as root:
+            grp = root[self.group] if self.group else root
+            return grp["channels"][key].dtype
+
     def cached(self) -> list[str]:
         """The channels held in memory now."""
         return list(self._cache)

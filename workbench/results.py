@@ -166,6 +166,13 @@ class Results:
             raise InputError("t", f"time {t!r} s is outside the result, which spans [{tt[0]:g}, {tt[-1]:g}] s")
         return float(np.interp(t, tt, self[name]))
 
+    def on_grid_of(self, name: str, other: str) -> np.ndarray:
+        """Channel ``name`` on the times of channel ``other``: itself where both share a grid, else linearly
+        interpolated (channels stored at different rates, :meth:`time`)."""
+        if self.time(name) is self.time(other) or np.array_equal(self.time(name), self.time(other)):
+            return self[name]
+        return np.interp(self.time(other), self.time(name), self[name])
+
     def slice(self, name: str, t0: float, t1: float) -> tuple[np.ndarray, np.ndarray]:
         """Times and samples of channel ``name`` with ``t0 <= t <= t1``; a file-backed result reads only those."""
         tt = self.time(name)

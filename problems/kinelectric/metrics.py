@@ -37,8 +37,9 @@ def carrier_oscillation(res: Results, window_s: float = 0.02, n_orders: int = 4)
     carrier torque with respect to the PMSM (ring) speed, from computed
     order tracking over the run (order 0 and slow orders < 5 left out).
     """
-    t, x = res.t, res["carrier.torque"]
-    n = max(2, int(round(window_s * res.fs)))
+    t, x = res.time("carrier.torque"), res["carrier.torque"]
+    fs = (len(t) - 1) / (t[-1] - t[0]) if len(t) > 1 else 0.0
+    n = max(2, int(round(window_s * fs)))
     start = int(np.searchsorted(t, 0.25))
     if len(t) - start < 2 * n:
         return {}
@@ -50,7 +51,8 @@ def carrier_oscillation(res: Results, window_s: float = 0.02, n_orders: int = 4)
         "resonance_time_s": float(t[start + k * max(1, n // 4) + n // 2]),
     }
     try:
-        orders, _ = dominant_orders(t, x - np.mean(x), res["ring.angle"], n=n_orders, min_order=5.0)
+        angle = res.on_grid_of("ring.angle", "carrier.torque")
+        orders, _ = dominant_orders(t, x - np.mean(x), angle, n=n_orders, min_order=5.0)
         out["dominant_orders_carrier"] = [float(round(o, 1)) for o in orders]
     except InputError:
         pass

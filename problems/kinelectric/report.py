@@ -113,8 +113,9 @@ def _gear_figures(problem, runs, out_dir: Path) -> list[Path]:
     t0, t1 = (0.5, 1.5) if t_end >= 1.5 else (0.0, t_end)  # the resonance's window, or the whole of a short run
     for gear in gears:
         res = runs[gear]
-        m = (res.t >= t0) & (res.t <= t1)
-        ax.plot(res.t[m], res["carrier.torque"][m], lw=0.6 if gear == "dynamic" else 1.5, label=f"{gear} gear")
+        tc = res.time("carrier.torque")
+        m = (tc >= t0) & (tc <= t1)
+        ax.plot(tc[m], res["carrier.torque"][m], lw=0.6 if gear == "dynamic" else 1.5, label=f"{gear} gear")
     ax.set_xlabel("time t in s")
     ax.set_ylabel("carrier reaction torque in N m")
     ax.set_title(f"Carrier torque, {' vs '.join(gears)} gear, t = {t0:g} ... {t1:g} s")
@@ -254,7 +255,10 @@ def _readme(problem, runs: dict[str, Results], summary: dict, track=None, crossi
             "|---|---|---|---|",
         ]
         for ch in ("sun.speed", "ring.speed", "im.torque", "pmsm.torque", "carrier.torque"):
-            a, b = (float(np.mean(runs[g][ch][runs[g].t >= runs[g].t[-1] - 1.0])) for g in ("ideal", "dynamic"))
+            a, b = (
+                float(np.mean(runs[g][ch][runs[g].time(ch) >= runs[g].time(ch)[-1] - 1.0]))
+                for g in ("ideal", "dynamic")
+            )
             lines.append(f"| {ch} [{runs['ideal'].units[ch]}] | {a:.6g} | {b:.6g} | {100 * (b - a) / abs(a):+.3g} % |")
     if track is not None:
         lines += [

@@ -59,13 +59,13 @@ def spectrogram_figures(res: Results, track: dict | None, out_dir: Path, *, f_ma
     w_ring = np.abs(res["ring.speed"])
     for name, channel, orders in (("pmsm", "pmsm.torque", PMSM_ORDERS), ("carrier", "carrier.torque", CARRIER_ORDERS)):
         spec = signals.spectrogram(
-            res.t, res[channel], window_s=0.04, overlap=0.75, scaling="peak", db_ref=1.0, unit="N m"
+            res.time(channel), res[channel], window_s=0.04, overlap=0.75, scaling="peak", db_ref=1.0, unit="N m"
         )
         fig, ax = plt.subplots(figsize=(8, 4.5), constrained_layout=True)
         plot_spectrogram(
             spec,
             ax=ax,
-            order_lines=(res.t, w_ring, orders),
+            order_lines=(res.time("ring.speed"), w_ring, orders),
             f_max=f_max,
             title=f"Spectrogram of the {'PMSM torque' if name == 'pmsm' else 'carrier reaction torque'} "
             f"(orders w.r.t. PMSM speed; cf. paper Fig. 11{'a' if name == 'pmsm' else 'b'})",
@@ -96,8 +96,9 @@ def campbell_figure(res: Results, track: dict | None, out_dir: Path) -> tuple[li
     path = out_dir / "campbell.png"
     save_figure(fig, path)
     # crossing times of the run's (smoothed) PMSM speed with f0(t)
-    step = max(1, int(res.fs // 1000))
-    t_s, w_s = res.t[::step], np.convolve(w_ring, np.ones(step) / step, mode="same")[::step]
+    t_ring = res.time("ring.speed")
+    step = max(1, int(((len(t_ring) - 1) / (t_ring[-1] - t_ring[0])) // 1000)) if len(t_ring) > 1 else 1
+    t_s, w_s = t_ring[::step], np.convolve(w_ring, np.ones(step) / step, mode="same")[::step]
     f0 = np.interp(t_s, track["t"], track["f_Hz"]) if track is not None else 0.5 * (band[0] + band[1])
     cross = signals.crossing_times(t_s, w_s, [60, 95, 120, 190], f0)
     return [path], {str(int(k)): [round(float(x), 3) for x in v[:3]] for k, v in cross.items()}

@@ -255,7 +255,7 @@ def scenario_figures(res: Results, scenario: dict) -> dict:
     out: dict[str, object] = {"scenario": scenario}
     undefined: dict[str, str] = {}
     if "im.speed_ref" in scenario["inputs"]:
-        err = rad_s_to_rpm(res["sun.speed"] - res["im.speed_ref"])
+        err = rad_s_to_rpm(res["sun.speed"] - res.on_grid_of("im.speed_ref", "sun.speed"))
         out |= {
             "sun_speed_error_rpm_max_abs": float(np.max(np.abs(err))),
             "sun_speed_error_rpm_rms": float(np.sqrt(np.mean(err**2))),
@@ -265,7 +265,9 @@ def scenario_figures(res: Results, scenario: dict) -> dict:
         }
         undefined["overshoot_pct"] = "the scenario drives the IM speed reference (no paper ramp to overshoot)"
     if "pmsm.torque_ref" in scenario["inputs"]:
-        out["pmsm_torque_error_Nm_max_abs"] = float(np.max(np.abs(res["pmsm.torque"] - res["pmsm.torque_ref"])))
+        out["pmsm_torque_error_Nm_max_abs"] = float(
+            np.max(np.abs(res["pmsm.torque"] - res.on_grid_of("pmsm.torque_ref", "pmsm.torque")))
+        )
     if undefined:
         out["undefined"] = undefined
     return out
@@ -397,10 +399,14 @@ class StartupProblem:
     def run_summary(self, res: Results) -> dict:
         """Headline figures of a run (keys carry their units)."""
         t = res.t
-        last = t >= t[-1] - 1.0
+
+        def last_s(ch):  # the last second of a channel (each on its own grid)
+            tt = res.time(ch)
+            return tt >= tt[-1] - 1.0
+
         target = self.scenario.target_speed
         ramp_end = target / self.scenario.ramp_slope
-        after = t >= ramp_end
+        after = res.time("sun.speed") >= ramp_end
         sun_rpm = rad_s_to_rpm(res["sun.speed"])
         out: dict[str, object] = {
             "t_end_s": float(t[-1]),
@@ -408,9 +414,9 @@ class StartupProblem:
             "ring_speed_rpm_at_end": float(rad_s_to_rpm(res["ring.speed"][-1])),
             "speed_ratio_at_end": float(res["sun.speed"][-1] / res["ring.speed"][-1]),
             "stationary_ratio": stationary_ratio(self.drive.z_sun, self.drive.z_ring),
-            "carrier_torque_Nm_mean_last_s": float(np.mean(res["carrier.torque"][last])),
+            "carrier_torque_Nm_mean_last_s": float(np.mean(res["carrier.torque"][last_s("carrier.torque")])),
             "im_torque_Nm_max": float(np.max(res["im.torque"])),
-            "pmsm_torque_Nm_mean_last_s": float(np.mean(res["pmsm.torque"][last])),
+            "pmsm_torque_Nm_mean_last_s": float(np.mean(res["pmsm.torque"][last_s("pmsm.torque")])),
             "overshoot_pct": float(100.0 * (np.max(res["sun.speed"][after]) / target - 1.0)) if after.any() else None,
             "wall_time_s": float(res.meta["stats"]["wall_time_s"]),
             "realtime_factor": float(res.meta["stats"]["wall_time_s"] / t[-1]),
@@ -427,12 +433,12 @@ class StartupProblem:
             out["pmsm_speed_rpm_at_7s"] = float(rad_s_to_rpm(res.at("ring.speed", 7.0)))
         out |= carrier_oscillation(res)
         for key, ch in (("pmsm_torque_ripple_pct", "pmsm.torque"), ("carrier_torque_ripple_pct", "carrier.torque")):
-            out[key] = torque_ripple_pct(res.t[last], res[ch][last])
+            out[key] = torque_ripple_pct(res.time(ch)[last_s(ch)], res[ch][last_s(ch)])
         meshes = sorted({c.rsplit(".", 1)[0] for c in res.channels if fnmatch.fnmatch(c, "gear.[sr]p*.force")})
         if meshes:  # dynamic gear
-            carrier = res["carrier.torque"][last]
+            carrier = res["carrier.torque"][last_s("carrier.torque")]
             sp = [m for m in meshes if m.startswith("gear.sp")]
-            mean_sp = np.array([np.mean(res[f"{m}.force"][last]) for m in sp])
+            mean_sp = np.array([np.mean(res[f"{m}.force"][last_s(f"{m}.force")]) for m in sp])
             clamping = res.meta.get("table_clamping", {})
             out |= {
                 "carrier_torque_Nm_p2p_last_s": float(np.ptp(carrier)),

@@ -1,6 +1,7 @@
 """Streamed results: the anti-alias decimation, runs written to HDF5 as they go, lazy reading, bounded memory."""
 
 import tracemalloc
+from pathlib import Path
 
 import h5py
 import numpy as np
@@ -155,3 +156,26 @@ def test_memory_of_a_streamed_run_does_not_grow_with_its_length(tmp_path):
     held = 8 * n * len(res.channels)
     assert peak < 0.15 * held, (peak, held)
     assert len(res["l.speed"]) == n + 1
+
+
+EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "two-inertia.toml"
+
+
+def test_the_command_line_streams_with_the_storage_flags(tmp_path, capsys):
+    from workbench.cli import main
+
+    out = tmp_path / "o"
+    flags = ["--store-rate", "*=1000", "--store-rate", "*.speed=10000", "--float32", "--compression", "lzf"]
+    assert main(["run", str(EXAMPLE), "--out", str(out), "--quiet", *flags]) == 0
+    res = Results.load(out / "results.h5")
+    assert res.files is not None and res.files.dtypes_of(res.channels[0]) == np.float32
+    speeds = [c for c in res.channels if c.endswith(".speed")]
+    assert speeds and all(len(res.time(c)) == 10001 for c in speeds)
+    others = [c for c in res.channels if c not in speeds]
+    assert others and all(len(res.time(c)) == 1001 for c in others)
+    assert not list(out.glob(".scratch-*")) and not list(out.glob(".staging-*"))
+    capsys.readouterr()
+    for bad, flag in ((["--store-rate", "speed"], "--store-rate"), (["--store-rate", "*=3000"], "rates['*']")):
+        assert main(["run", str(EXAMPLE), "--out", str(tmp_path / "bad"), "--quiet", *bad]) == 2
+        assert flag in capsys.readouterr().err
+    assert not (tmp_path / "bad" / "results.h5").exists()

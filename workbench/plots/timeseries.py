@@ -39,10 +39,10 @@ def plot_channels(
     """
     if ax is None:
         _, ax = plt.subplots(figsize=(7, 3.5))
-    step = max(1, len(results.t) // max_points)
     for name, label in channels.items():
-        y = results[name]
-        ax.plot(results.t[::step], (rad_s_to_rpm(y) if to_rpm else y)[::step], label=label, lw=1.0)
+        y, t = results[name], results.time(name)  # a channel stored at a lower rate has its own times
+        step = max(1, len(t) // max_points)
+        ax.plot(t[::step], (rad_s_to_rpm(y) if to_rpm else y)[::step], label=label, lw=1.0)
     ax.set_xlabel("time t in s")
     ax.set_ylabel(ylabel)
     ax.set_title(title)

@@ -420,6 +420,7 @@ class StartupProblem:
             "overshoot_pct": float(100.0 * (np.max(res["sun.speed"][after]) / target - 1.0)) if after.any() else None,
             "wall_time_s": float(res.meta["stats"]["wall_time_s"]),
             "realtime_factor": float(res.meta["stats"]["wall_time_s"] / t[-1]),
+            "recording_s": float(res.meta["stats"].get("record_s") or 0.0),
         }
         if not after.any():
             out["undefined"] = {"overshoot_pct": f"the run ends before the speed ramp does (at {ramp_end:.4g} s)"}

@@ -145,10 +145,11 @@ class Recording:
 
 
 class MemorySink:
-    """All rows in one preallocated array (time × channel), the inputs beside it."""
+    """All rows in one preallocated array (time × channel, column-major: each channel contiguous, so the
+    result's channels are views of it, not copies), the inputs beside it."""
 
     def __init__(self, n_out: int, ny: int):
-        self.Y = np.empty((n_out, ny))
+        self.Y = np.empty((n_out, ny), order="F")
 
     def buffer(self, k: int, m: int) -> np.ndarray:
         return self.Y[k : k + m]
@@ -288,11 +289,11 @@ class Recorder:
             assert rec is not None
             self.sink.writer.close(meta)
             return Results.load(rec.path, rec.group)
-        data = {name: self.sink.Y[:n, i].copy() for i, name in enumerate(self.names)}
+        data = {name: self.sink.Y[:n, i] for i, name in enumerate(self.names)}  # contiguous views
         units = {name: s.system.y_signals[j].unit for name, j in zip(self.names, s.y_index)}
         U = s.inputs(0, n)
         for i, sig in enumerate(s.system.u_signals):
-            data[sig.name] = U[i].copy()
+            data[sig.name] = U[i]
             units[sig.name] = sig.unit
         return Results(s.times(0, n), data, units, meta)
 

@@ -51,6 +51,21 @@ def f0_track(system, res: Results, times=None) -> dict | None:
     return track
 
 
+WINDOW_S, OVERLAP = 0.04, 0.75
+"""s, and fraction: the spectrograms' window and its overlap."""
+MAX_SLICES = 8000
+"""Windows a spectrogram takes before a longer run's windows overlap less (down to not at all), so the
+figure's memory grows more slowly with the run (a figure shows at most 2000 columns anyway)."""
+
+
+def overlap_for(t: np.ndarray) -> float:
+    """The windows' overlap for a record of times ``t`` (s): :data:`OVERLAP`, or less for a record longer
+    than :data:`MAX_SLICES` windows at that overlap (at least 0: every sample is in one window)."""
+    duration = float(t[-1] - t[0]) if len(t) > 1 else 0.0
+    hop = max(WINDOW_S * (1.0 - OVERLAP), duration / MAX_SLICES)
+    return max(0.0, 1.0 - hop / WINDOW_S)
+
+
 def spectrogram_figures(res: Results, track: dict | None, out_dir: Path, *, f_max: float = 2000.0) -> list[Path]:
     """Spectrograms of the PMSM torque and the carrier torque with order lines and f0(t)."""
     import matplotlib.pyplot as plt
@@ -58,8 +73,9 @@ def spectrogram_figures(res: Results, track: dict | None, out_dir: Path, *, f_ma
     written = []
     w_ring = np.abs(res["ring.speed"])
     for name, channel, orders in (("pmsm", "pmsm.torque", PMSM_ORDERS), ("carrier", "carrier.torque", CARRIER_ORDERS)):
+        t_ch = res.time(channel)
         spec = signals.spectrogram(
-            res.time(channel), res[channel], window_s=0.04, overlap=0.75, scaling="peak", db_ref=1.0, unit="N m"
+            t_ch, res[channel], window_s=WINDOW_S, overlap=overlap_for(t_ch), scaling="peak", db_ref=1.0, unit="N m"
         )
         fig, ax = plt.subplots(figsize=(8, 4.5), constrained_layout=True)
         plot_spectrogram(

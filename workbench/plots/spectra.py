@@ -40,6 +40,8 @@ def _label_line(ax, x, y, text, x_max, y_max, color):
         )
 
 
+MAX_LINE_POINTS = 20000
+"""Most points an order line of a spectrogram figure is drawn with."""
 MAX_COLUMNS = 2000
 """Most time columns a spectrogram figure draws (more than a figure has pixels across)."""
 
@@ -124,8 +126,9 @@ def plot_spectrogram(
         lines = signals.order_lines(w_o, orders)
         if lines.shape[1] != t_o.size:
             raise InputError("order_lines", "expected t_s and speed_rad_s of the same length")
+        step = max(1, t_o.size // MAX_LINE_POINTS)  # a line of a long run: every step-th point is plenty
         for k, f in zip(orders, lines):
-            ax.plot(t_o, f, color="w", lw=0.8, ls="--", alpha=0.9)
+            ax.plot(t_o[::step], f[::step], color="w", lw=0.8, ls="--", alpha=0.9)
             _label_line(ax, t_o, f, f"{k:g}", spec.t_s[-1], f_top, "w")
     ax.set_xlim(spec.t_s[0], spec.t_s[-1])
     ax.set_ylim(0.0, f_top)

@@ -58,7 +58,7 @@ def test_spec_run_equals_the_built_in_run(problems, case):
     assert_same(a, b)
     sa, sb = built.run_summary(a), built.run_summary(b)
     for key, value in sb.items():
-        if key in ("wall_time_s", "realtime_factor"):
+        if key in ("wall_time_s", "realtime_factor", "recording_s"):  # timings
             continue
         if isinstance(value, float):
             assert sa[key] == pytest.approx(value, rel=RTOL, abs=1e-12), key

@@ -60,7 +60,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from workbench.errors import InputError, WorkbenchError, unknown_name
+from workbench.errors import InputError, WorkbenchError, reading, unknown_name
 from workbench.solvers import CVODES, IDAS, AdaptiveOptions, input_matrix, integrator
 from workbench.system import System
 
@@ -107,24 +107,50 @@ def _split_header(col: str) -> str:
     return col
 
 
+RESAMPLE_METHODS = ("linear",)
+"""How :func:`load_record` puts a record with a non-uniform time axis onto a uniform grid."""
+
+
 def load_record(
-    path, channel: str, *, time_column: str = "t", group: str | None = None
+    path,
+    channel: str,
+    *,
+    time_column: str = "t",
+    group: str | None = None,
+    unit: str | None = None,
+    fs: float | None = None,
+    method: str = "linear",
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Read one measured channel over time from CSV or HDF5.
+    """Read one measured channel over time from CSV, HDF5, ASAM MDF4 or a MAT file.
 
     Parameters
     ----------
     path : str or Path
         ``.csv`` (header ``t [s],name [unit],...`` as written by
-        :meth:`Results.to_csv`) or an HDF5 file written by
-        :meth:`Results.save` (``.h5``/``.hdf5``; ``"file.h5::group"``
-        selects a group).
+        :meth:`Results.to_csv`), an HDF5 file written by :meth:`Results.save` or
+        streamed by a run (``.h5``/``.hdf5``; ``"file.h5::group"`` selects a
+        group), an MDF file (``.mf4``/``.mdf``, e.g. from a test bench or
+        :meth:`Results.to_mf4`; read with asammdf), or a MAT file (``.mat``:
+        the workbench's own, or any with a time vector named ``time_column``
+        and the channel as a vector variable; MATLAB names, dots written ``_``).
     channel : str
         Channel name without the unit, e.g. ``"carrier.torque"``.
     time_column : str
-        Name of the time column of a CSV (default ``"t"``, in s).
+        Name of the time column of a CSV or the time variable of a MAT file
+        (default ``"t"``, in s).
     group : str, optional
         HDF5 group (alternative to ``::group``).
+    unit : str, optional
+        The unit the caller expects (e.g. ``"N m"``, ``"kN m"``, ``"rpm"``): the
+        record's own unit must have its dimension, and the values are converted
+        to it. A record that gives no unit (a foreign MAT file) is then an error.
+    fs : float, optional
+        Resample to a uniform grid ``t0 + k / fs`` (Hz) by ``method``; without
+        it a record whose time axis is not uniform is an error.
+    method : str
+        ``"linear"``: linear interpolation between the record's samples (no
+        anti-alias filter: use it to remove jitter of a time axis, not to
+        lower the rate).
 
     Returns
     -------
@@ -135,10 +161,15 @@ def load_record(
     ------
     InputError
         ``path`` for a missing or unreadable file; ``channel`` for an
-        unknown channel (the valid ones are listed); ``t`` for a time axis
-        that is not strictly increasing or not uniform; ``channel`` for NaN
-        values.
+        unknown channel (the valid ones are listed); ``unit`` for a unit of
+        another dimension than the record's, or a record without a unit;
+        ``t`` for a time axis that is not strictly increasing or (without
+        ``fs``) not uniform; ``channel`` for NaN values.
     """
+    if method not in RESAMPLE_METHODS:
+        raise InputError("method", f"expected one of {', '.join(RESAMPLE_METHODS)}, got {method!r}")
+    if fs is not None and not (isinstance(fs, (int, float)) and np.isfinite(fs) and fs > 0):
+        raise InputError("fs", f"expected a sampling rate in Hz > 0, got {fs!r}")
     spath = str(path)
     if "::" in spath:
         spath, g = spath.split("::", 1)
@@ -148,37 +179,113 @@ def load_record(
     p = Path(spath)
     if not p.is_file():
         raise InputError("path", f"no record file '{p}'")
-    if p.suffix.lower() in (".h5", ".hdf5", ".hdf"):
+    suffix = p.suffix.lower()
+    if group is not None and suffix not in (".h5", ".hdf5", ".hdf"):
+        raise InputError("group", f"a group applies only to HDF5 records, not to '{p.name}'")
+    if suffix in (".h5", ".hdf5", ".hdf"):
         from workbench.results import Results
 
         res = Results.load(p, group)
         if channel not in res.data:
-            raise unknown_name("channel", channel, res.data)
-        t, x = np.asarray(res.t, dtype=float), np.asarray(res.data[channel], dtype=float)
+            raise unknown_name("channel", channel, list(res.data))
+        t, x = np.asarray(res.time(channel), dtype=float), np.asarray(res.data[channel], dtype=float)
+        record_unit: str | None = res.units.get(channel, "")
+    elif suffix in (".mf4", ".mdf"):
+        from workbench.mdf import read_mf4
+
+        t, x, record_unit = read_mf4(p, channel)
+    elif suffix == ".mat":
+        t, x, record_unit = _mat_record(p, channel, time_column)
     else:
-        if group is not None:
-            raise InputError("group", "a group applies only to HDF5 records, not to CSV")
-        with open(p, encoding="utf-8") as f:
-            header = f.readline().strip().lstrip("#").strip()
-        cols = [_split_header(c) for c in header.split(",")]
-        if time_column not in cols:
-            raise InputError("time_column", f"no time column '{time_column}' in '{p}'; columns are: {', '.join(cols)}")
-        if channel not in cols:
-            raise unknown_name("channel", channel, [c for c in cols if c != time_column])
-        try:
-            data = np.loadtxt(
-                p, delimiter=",", skiprows=1, ndmin=2, usecols=(cols.index(time_column), cols.index(channel))
-            )
-        except ValueError as e:
-            raise InputError("path", f"cannot read '{p}' as numbers: {e}") from None
-        t, x = data[:, 0], data[:, 1]
+        t, x, record_unit = _csv_record(p, channel, time_column)
+    if unit is not None:
+        x = _converted(x, record_unit, unit, channel, p)
     if np.any(np.isnan(x)):
         k = int(np.flatnonzero(np.isnan(x))[0])
         raise InputError(
             channel, f"record holds NaN values ({int(np.isnan(x).sum())} samples, first at t = {t[k]!r} s)"
         )
-    check_time_axis(t, "t")
-    return t, x
+    if fs is None:
+        try:
+            check_time_axis(t, "t")
+        except InputError as err:
+            raise InputError(
+                err.field, f"{err.message}; pass fs=... to resample the record onto a uniform grid"
+            ) from None
+        return t, x
+    if t.size < 2 or np.any(np.diff(t) <= 0):
+        check_time_axis(t, "t")  # names the sample that breaks the order
+    n = int(np.floor((t[-1] - t[0]) * fs * (1 + 1e-12))) + 1
+    grid = t[0] + np.arange(n) / fs
+    return grid, np.interp(grid, t, x)
+
+
+def _converted(x: np.ndarray, record_unit: str | None, unit: str, channel: str, path: Path) -> np.ndarray:
+    """``x`` (in ``record_unit``) in ``unit``; an InputError if the record has no unit or another dimension."""
+    from workbench.spec.quantities import parse_unit
+
+    if not record_unit:
+        raise InputError(
+            "unit", f"'{path.name}' gives no unit for '{channel}', so it cannot be checked against {unit!r}"
+        )
+    have, want = parse_unit(record_unit), parse_unit(unit)
+    if have.dim != want.dim:
+        raise InputError("unit", f"'{channel}' in '{path.name}' is in {record_unit!r}, which is not a unit of {unit!r}")
+    return x if have.factor == want.factor else x * (have.factor / want.factor)
+
+
+def _csv_record(p: Path, channel: str, time_column: str) -> tuple[np.ndarray, np.ndarray, str]:
+    with open(p, encoding="utf-8") as f:
+        header = f.readline().strip().lstrip("#").strip()
+    raw = [c.strip() for c in header.split(",")]
+    cols = [_split_header(c) for c in raw]
+    if time_column not in cols:
+        raise InputError("time_column", f"no time column '{time_column}' in '{p}'; columns are: {', '.join(cols)}")
+    if channel not in cols:
+        raise unknown_name("channel", channel, [c for c in cols if c != time_column])
+    try:
+        data = np.loadtxt(p, delimiter=",", skiprows=1, ndmin=2, usecols=(cols.index(time_column), cols.index(channel)))
+    except ValueError as e:
+        raise InputError("path", f"cannot read '{p}' as numbers: {e}") from None
+    cell = raw[cols.index(channel)]
+    unit = cell[cell.rindex("[") + 1 : -1].strip() if cell.endswith("]") and "[" in cell else ""
+    return data[:, 0], data[:, 1], unit
+
+
+def _mat_record(p: Path, channel: str, time_column: str) -> tuple[np.ndarray, np.ndarray, str]:
+    """A channel of a MAT file: the workbench's own (channel names and units restored) or any other, whose
+    time vector is ``time_column`` and whose channel is a vector variable (dots in the name read as ``_``)."""
+    from scipy.io import loadmat
+
+    with reading(p, "MAT file"):
+        raw = loadmat(p, squeeze_me=True, struct_as_record=False, chars_as_strings=True)
+    variables = [k for k in raw if not k.startswith("__")]
+    names = raw.get("channel_names")
+    key, unit = None, ""
+    if names is not None and hasattr(names, "_fieldnames"):  # written by Results.to_mat
+        for k in names._fieldnames:
+            if str(getattr(names, k)) == channel:
+                key = k
+                units = raw.get("units")
+                u = getattr(units, k, "") if units is not None else ""
+                unit = "" if isinstance(u, np.ndarray) else str(u)
+    if key is None:
+        matlab = "".join(c if c.isalnum() or c == "_" else "_" for c in channel)
+        key = channel if channel in raw else matlab if matlab in raw else None
+    if key is None:
+        raise unknown_name("channel", channel, [v for v in variables if v != time_column])
+    if time_column not in raw:
+        raise InputError(
+            "time_column", f"no time variable '{time_column}' in '{p}'; variables are: {', '.join(variables)}"
+        )
+    try:
+        t = np.atleast_1d(np.asarray(raw[time_column], dtype=float))
+        x = np.atleast_1d(np.asarray(raw[key], dtype=float))
+    except (TypeError, ValueError):
+        raise InputError(channel, f"'{key}' or '{time_column}' in '{p}' is not a numeric vector") from None
+    if t.ndim != 1 or x.shape != t.shape:
+        raise InputError(channel, f"'{key}' has shape {x.shape}, the time vector '{time_column}' {t.shape}")
+    return t, x, unit
 
 
 # ------------------------------------------------------------------ fit

@@ -326,15 +326,29 @@ class Results:
         savemat(path, mdict, do_compression=True, long_field_names=True)
         return path
 
+    def to_mf4(self, path: str | Path) -> Path:
+        """Write an ASAM MDF 4.10 file (:func:`workbench.mdf.write_mf4`): every channel with its unit, one
+        channel group per time grid, the metadata (provenance) in the header comment; returns the path."""
+        from workbench.mdf import write_mf4
+
+        return write_mf4(self, path)
+
     @classmethod
-    def from_mat(cls, path: str | Path) -> Results:
-        """Read a MATLAB file written by :meth:`to_mat` back (channel names, units and metadata restored).
+    def from_mat(
+        cls, path: str | Path, *, time: str | None = None, channels: dict[str, str] | list[str] | None = None
+    ) -> Results:
+        """Read a MATLAB file: one written by :meth:`to_mat` (channel names, units and metadata restored), or,
+        with ``time`` (the name of its time vector, s) and ``channels`` (variable names, or a mapping of
+        variable name to unit), a MAT-file record from elsewhere.
 
         Raises
         ------
         InputError
-            Naming the file if it is not such a file or is damaged.
+            Naming the file if it is not such a file or is damaged; ``time`` or ``channels`` for a variable
+            the file does not hold (its variables listed) or one that is not a vector of the time's length.
         """
+        if time is not None or channels is not None:
+            return cls._foreign_mat(Path(path), time, channels)
         from scipy.io import loadmat
 
         path = Path(path)
@@ -354,6 +368,36 @@ class Results:
                 unit_of[name] = str(getattr(units, key)) if not isinstance(getattr(units, key), np.ndarray) else ""
             meta = json.loads(str(raw["meta_json"]))
         return cls(t, data, unit_of, meta)
+
+    @classmethod
+    def _foreign_mat(cls, path: Path, time: str | None, channels) -> Results:
+        from scipy.io import loadmat
+
+        if time is None or not channels:
+            raise InputError(
+                "time/channels", "a MAT file from elsewhere needs both: the time variable and the channels"
+            )
+        if not path.is_file():
+            raise InputError(str(path), "no such file")
+        with reading(path, "MAT file"):
+            raw = loadmat(path, squeeze_me=True, struct_as_record=False, chars_as_strings=True)
+        variables = [k for k in raw if not k.startswith("__")]
+        if time not in raw:
+            raise unknown_name("time variable", time, variables)
+        t = np.atleast_1d(np.asarray(raw[time], dtype=float))
+        units = dict(channels) if isinstance(channels, Mapping) else {c: "" for c in channels}
+        data = {}
+        for name in units:
+            if name not in raw:
+                raise unknown_name("channel variable", name, [v for v in variables if v != time])
+            try:
+                v = np.atleast_1d(np.asarray(raw[name], dtype=float))
+            except (TypeError, ValueError):
+                raise InputError(name, f"is not a numeric vector in {path}") from None
+            if v.shape != t.shape:
+                raise InputError(name, f"has shape {v.shape}, the time vector '{time}' {t.shape}")
+            data[name] = v
+        return cls(t, data, units, {"source": str(path), "format": "MAT record"})
 
     def to_csv(self, path: str | Path, channels: list[str] | None = None) -> Path:
         """Write selected channels (default: all) as CSV; the header gives ``name [unit]``."""

@@ -52,6 +52,9 @@ def test_channels_at_two_rates_go_to_two_groups(tmp_path):
     t_slow, x_slow = load_record(path, "m.speed")
     assert len(t_fast) == 1001 and len(t_slow) == 251
     np.testing.assert_array_equal(x_slow, res["m.speed"])
+    t_h5, x_h5 = load_record(tmp_path / "run.h5", "m.speed")  # the streamed file itself, at its stored rate
+    np.testing.assert_array_equal(t_h5, t_slow)
+    np.testing.assert_array_equal(x_h5, x_slow)
 
 
 def test_a_record_with_a_unit_is_checked_and_converted(tmp_path):

@@ -179,3 +179,15 @@ def test_the_command_line_streams_with_the_storage_flags(tmp_path, capsys):
         assert main(["run", str(EXAMPLE), "--out", str(tmp_path / "bad"), "--quiet", *bad]) == 2
         assert flag in capsys.readouterr().err
     assert not (tmp_path / "bad" / "results.h5").exists()
+
+
+def test_a_run_refused_before_it_starts_leaves_the_file_it_would_replace(tmp_path):
+    sys_ = two_inertia()
+    path = tmp_path / "keep.h5"
+    first = simulate(sys_, 0.1, 1000.0, solver="rk4", inputs=TORQUE, recording=Recording(path))
+    kept = first["l.speed"].copy()
+    with pytest.raises(InputError, match="nothing.J"):
+        simulate(sys_, 0.1, 1000.0, solver="rk4", params={"nothing.J": 1.0}, recording=Recording(path))
+    with pytest.raises(InputError, match="t_end"):
+        simulate(sys_, float("nan"), 1000.0, solver="rk4", recording=Recording(path))
+    np.testing.assert_array_equal(Results.load(path)["l.speed"], kept)

@@ -159,6 +159,7 @@ def simulate(
     if recording is not None and not isinstance(recording, Recording):
         raise InputError("recording", f"expected a Recording(path, ...), got {recording!r}")
     setup = make_setup(system, t_end, fs, params, inputs, x0, channels, meta, recording)
+    opts.check_setup(setup)  # before the recorder creates (or replaces) a file
     record = opts.record_at(fs)
     rec = Recorder(setup, recording, nonfinite)
     wall0 = time.perf_counter()

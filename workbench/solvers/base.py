@@ -59,6 +59,10 @@ class BackendOptions:
         """Integrate ``setup`` into ``rec``; return the statistics (raise :class:`RunFailure` on failure)."""
         raise NotImplementedError
 
+    def check_setup(self, setup: RunSetup) -> None:
+        """Raise :class:`InputError` if this backend cannot run on ``setup``'s grid (checked before anything is
+        recorded; default: every grid)."""
+
     def check_system(self, system: System) -> None:
         """Raise :class:`InputError` if this backend cannot run ``system`` (default: continuous backends)."""
         holds = [n for n, b in system.blocks.items() if getattr(b, "is_sample_hold", False)]

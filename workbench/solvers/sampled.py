@@ -108,8 +108,12 @@ class Sampled(BackendOptions):
                 "algebraic equations are nonlinear in z; no sampled backend can run it",
             ) from None
 
-    def run(self, setup: RunSetup, rec: Recorder, progress) -> dict:
-        lay = SampledLayout(setup.system)
+    def check_setup(self, setup: RunSetup) -> None:
+        self.outputs_per_period(setup)
+
+    def outputs_per_period(self, setup: RunSetup) -> int:
+        """Output samples per control period (checked: a whole number, at most :data:`MAX_OUTPUTS_PER_PERIOD`,
+        and a whole number of periods in the run)."""
         fs = setup.fs
         m = fs / self.rate
         if abs(m - round(m)) > 1e-9 or round(m) < 1:
@@ -125,11 +129,15 @@ class Sampled(BackendOptions):
                 f"{MAX_OUTPUTS_PER_PERIOD} are supported (the period function is built per output sample): "
                 f"use fs <= {MAX_OUTPUTS_PER_PERIOD * self.rate:g} Hz",
             )
-        n_out = setup.n_out - 1
-        if n_out % m:
+        if (setup.n_out - 1) % m:
             raise InputError(
                 "t_end", f"must be a whole number of control periods (1/{self.rate:g} s), got {setup.t_end!r} s"
             )
+        return m
+
+    def run(self, setup: RunSetup, rec: Recorder, progress) -> dict:
+        lay = SampledLayout(setup.system)
+        m = self.outputs_per_period(setup)
         if isinstance(self.inner, RK4):
             return _run_compiled(self, lay, setup, rec, m, progress)
         return _run_reference(self, lay, setup, rec, m, progress)

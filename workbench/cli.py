@@ -371,6 +371,74 @@ def add_sweep_parser(sub) -> None:
     s.set_defaults(func=cmd_sweep)
 
 
+def cmd_fmu(args) -> int:
+    """``workbench fmu``: one FMI 2.0 Co-Simulation FMU of a problem's case (workbench/fmu.py)."""
+    from workbench.fmu import export_fmu
+    from workbench.solvers import RK4
+
+    problem: Problem
+    if args.problem.endswith(SPEC_SUFFIX):
+        from workbench.spec import SpecError, load_spec
+
+        try:
+            problem = load_spec(args.problem)
+        except SpecError as err:
+            return spec_errors(err)
+    else:
+        problem = load_problem(args.problem)
+    case = args.case or problem.cases[0]
+    if case not in problem.cases:
+        raise InputError(
+            "--case", f"'{case}' is not a case of {problem.name}; valid cases are: {', '.join(problem.cases)}"
+        )
+    if not hasattr(problem, "system"):
+        raise InputError("problem", f"{problem.name} does not offer system(case), which an FMU is built from")
+    check_positive_flags(args, {"fs": "--fs", "max_step": "--step", "t_end": "--t-end"})
+    system = problem.system(case)
+    fs = float(args.fs or problem.fs)
+    solver = RK4(max_step=args.max_step) if args.max_step is not None else RK4(max_step=1.0 / fs)
+    if "rk4" in problem.solvers and args.max_step is None:
+        chosen = problem.solver("rk4")
+        if isinstance(chosen, RK4):
+            solver = chosen
+    name = "".join(c if c.isalnum() else "_" for c in f"{problem.name}_{case}")
+    with OutputFolder(args.out or Path("reports") / "fmu" / name) as folder:
+        try:
+            export_fmu(
+                system,
+                folder.staging,
+                name=name,
+                fs=fs,
+                solver=solver,
+                t_end=float(args.t_end or problem.t_end),
+                channels=getattr(problem, "recorded_channels", lambda c: None)(case),
+            )
+        except InputError as err:
+            if err.field == "solver":
+                raise InputError(
+                    "problem",
+                    f"{problem.name} [{case}]: {err.message.split('; run it with')[0]}; an FMU of a system "
+                    "with digital control (sampled data) is not built yet",
+                ) from None
+            raise
+        written = folder.commit()
+    for f in written:
+        print(f"wrote {f}")
+    return 0
+
+
+def add_fmu_parser(sub) -> None:
+    """``workbench fmu``: an FMI 2.0 Co-Simulation FMU of a problem's (continuous) case."""
+    f = sub.add_parser("fmu", help="export a problem's case (or a spec's) as an FMI 2.0 Co-Simulation FMU")
+    f.add_argument("problem", help="problem name (see `workbench list`) or a spec file FILE.toml")
+    f.add_argument("--case", "--gear", dest="case", default=None, help="the case (default: the problem's first)")
+    f.add_argument("--fs", type=float, default=None, help="communication rate in Hz (default: the problem's fs)")
+    f.add_argument("--step", dest="max_step", type=float, default=None, help="largest RK4 step in s")
+    f.add_argument("--t-end", type=float, default=None, help="the default experiment's stop time in s")
+    f.add_argument("--out", default=None, help="output folder (default: reports/fmu/<problem>_<case>/)")
+    f.set_defaults(func=cmd_fmu)
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="workbench", description="Transient simulation and NVH analysis of electric drivetrains."
@@ -428,6 +496,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=cmd_run)
     add_sweep_parser(sub)
+    add_fmu_parser(sub)
     c = sub.add_parser("check", help="validate a spec file without running it")
     c.add_argument("file", help="spec file FILE.toml (docs/spec.md)")
     c.set_defaults(func=cmd_check)

@@ -1,0 +1,269 @@
+"""FMI 2.0 Co-Simulation FMUs of continuous systems, built from the generated C code.
+
+:func:`export_fmu` writes one ``.fmu`` (a zip) holding ``modelDescription.xml``, the C sources
+(CasADi's generated code for one communication step and for the recorded outputs, and this
+module's FMI wrapper) and ``binaries/linux64/<model>.so`` compiled from them. No Python is
+needed to run it. What it contains:
+
+* **Parameters** (causality ``parameter``, variability ``fixed``): every parameter of the
+  system under its qualified name (with :data:`PARAMETER_SUFFIX` where an output has the same
+  name) and SI unit, start value the system's default (or the
+  override given). Derived parameters (:class:`~workbench.system.System`'s ``derived``) are
+  not among them: they are expressions of the others inside the equations, so they follow
+  their sources in the FMU as in the workbench.
+* **Inputs** (causality ``input``): the system's external inputs, held over each
+  communication step (the value set before ``fmi2DoStep`` acts on (t, t + h]), as in every
+  workbench run.
+* **Outputs** (causality ``output``): the recorded channels (states and the chosen outputs),
+  with their units.
+* **Stepping**: the compiled fixed-step path of the workbench (classical RK4, ``substeps``
+  steps of the ODE per communication step of ``1/fs``; the algebraic variables eliminated),
+  so the communication step is fixed: ``fmi2DoStep`` accepts a whole multiple of it.
+* **Start state**: the system's start values at the export's parameter values (a start value
+  that names a parameter follows it only if that parameter is left at its exported value).
+
+Systems with digital controllers (sampled data) are refused for now; see the issue tracker.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import shutil
+import subprocess
+import tempfile
+import zipfile
+from pathlib import Path
+from xml.sax.saxutils import escape
+
+import casadi as ca
+import numpy as np
+
+from workbench.errors import InputError, WorkbenchError
+from workbench.solvers.base import output_selection
+from workbench.solvers.fixed_step import RK4, ode_functions, rk4_steps
+from workbench.system import System
+
+WRAPPER = Path(__file__).with_name("fmu_wrapper.c")
+"""The FMI 2.0 Co-Simulation wrapper (C) compiled into every FMU."""
+
+
+def compiler() -> str:
+    """The C compiler: ``$CC`` (as for the compiled runs), else ``cc`` or ``gcc`` on the path.
+
+    Raises
+    ------
+    InputError
+        ``CC`` if it names no program, or none is found.
+    """
+    import os
+
+    name = os.environ.get("CC", "").strip()
+    found = shutil.which(name) if name else (shutil.which("cc") or shutil.which("gcc"))
+    if not found:
+        raise InputError(
+            "CC", f"no C compiler found ({'$CC = ' + repr(name) if name else 'cc, gcc'}); an FMU is compiled C"
+        )
+    return found
+
+
+def step_functions(system: System, dt: float, substeps: int, y_index: list[int]) -> list[ca.Function]:
+    """``wb_step(x, t, p, u) -> x_next`` (``substeps`` RK4 steps over ``dt``) and ``wb_outputs(x, t, p, u) -> y``
+    (the recorded outputs), as SX functions."""
+    f, y = ode_functions(system, y_index)
+    x, t, p, u = (
+        ca.SX.sym(n, k)
+        for n, k in (("x", system.x.numel()), ("t", 1), ("p", system.p.numel()), ("u", system.u.numel()))
+    )
+    step = ca.Function("wb_step", [x, t, p, u], [rk4_steps(f, t, x, p, u, dt / substeps, substeps)])
+    outputs = ca.Function("wb_outputs", [x, t, p, u], [y(t, x, p, u)])
+    return [step, outputs]
+
+
+PARAMETER_SUFFIX = " (parameter)"
+"""Appended to a parameter's name where an input or output has the same name (a motion target's ``speed``
+parameter beside the body's ``speed`` output): FMI names must be unique."""
+
+
+def fmu_parameter_name(name: str, taken: set[str]) -> str:
+    """The FMU name of parameter ``name``: itself, or with :data:`PARAMETER_SUFFIX` if an input or output has it."""
+    return name + PARAMETER_SUFFIX if name in taken else name
+
+
+def model_description(
+    name: str, guid: str, system: System, p: np.ndarray, y_index: list[int], dt: float, t_end: float
+) -> str:
+    """``modelDescription.xml`` (FMI 2.0, Co-Simulation) of the exported system."""
+    units = sorted(
+        {s.unit for s in [*system.p_signals, *system.u_signals, *(system.y_signals[j] for j in y_index)] if s.unit}
+    )
+    rows, outputs = [], []
+    vr = 0
+    taken = set(system.u_names) | {system.y_names[j] for j in y_index}
+    for i, (pn, sig) in enumerate(zip(system.p_names, system.p_signals)):
+        rows.append(
+            (vr, fmu_parameter_name(pn, taken), "parameter", "fixed", "", sig.unit, f' start="{float(p[i])!r}"')
+        )
+        vr += 1
+    for j, (un, sig) in enumerate(zip(system.u_names, system.u_signals)):
+        rows.append((vr, un, "input", "continuous", "", sig.unit, f' start="{float(system.u_default[j])!r}"'))
+        vr += 1
+    for j in y_index:
+        sig = system.y_signals[j]
+        rows.append((vr, system.y_names[j], "output", "continuous", "", sig.unit, ""))
+        outputs.append(len(rows))
+        vr += 1
+    lines = [
+        '<?xml version="1.0" encoding="UTF-8"?>',
+        f'<fmiModelDescription fmiVersion="2.0" modelName="{escape(name)}" guid="{{{guid}}}" '
+        f'description="{escape(system.name)} (drivetrain-workbench)" generationTool="drivetrain-workbench" '
+        f'variableNamingConvention="flat" numberOfEventIndicators="0">',
+        f'  <CoSimulation modelIdentifier="{escape(name)}" canHandleVariableCommunicationStepSize="false" '
+        'canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true"/>',
+    ]
+    if units:
+        lines.append("  <UnitDefinitions>")
+        lines += [f'    <Unit name="{escape(u)}"/>' for u in units]
+        lines.append("  </UnitDefinitions>")
+    lines.append(f'  <DefaultExperiment startTime="0.0" stopTime="{t_end!r}" stepSize="{dt!r}"/>')
+    lines.append("  <ModelVariables>")
+    for vr_, n, causality, variability, initial, unit, start in rows:
+        unit_attr = f' unit="{escape(unit)}"' if unit else ""
+        lines.append(
+            f'    <ScalarVariable name="{escape(n)}" valueReference="{vr_}" causality="{causality}" '
+            f'variability="{variability}"{initial}><Real{unit_attr}{start}/></ScalarVariable>'
+        )
+    lines.append("  </ModelVariables>")
+    lines.append("  <ModelStructure>")
+    if outputs:
+        lines.append("    <Outputs>")
+        lines += [f'      <Unknown index="{k}"/>' for k in outputs]
+        lines.append("    </Outputs>")
+    lines.append("    <InitialUnknowns>")
+    lines += [f'      <Unknown index="{k}"/>' for k in outputs]
+    lines.append("    </InitialUnknowns>")
+    lines.append("  </ModelStructure>")
+    lines.append("</fmiModelDescription>")
+    return "\n".join(lines) + "\n"
+
+
+def export_fmu(
+    system: System,
+    out_dir: str | Path,
+    *,
+    name: str,
+    fs: float,
+    solver: RK4,
+    t_end: float = 1.0,
+    params: dict | None = None,
+    x0: dict | None = None,
+    channels=None,
+) -> Path:
+    """Write ``<out_dir>/<name>.fmu``: an FMI 2.0 Co-Simulation FMU of ``system`` (module docstring).
+
+    Parameters
+    ----------
+    system : System
+        A continuous system (no digital controllers or holds).
+    out_dir : path
+        Folder the FMU is written into (created).
+    name : str
+        Model identifier: letters, digits and ``_``.
+    fs : float
+        Communication rate, Hz: the FMU steps by ``1/fs`` (or whole multiples).
+    solver : RK4
+        The step: ``solver.steps_per_sample(fs)`` RK4 steps per communication step.
+    t_end : float
+        The default experiment's stop time, s.
+    params, x0 : dict, optional
+        Parameter overrides (the FMU's start values) and start values of states.
+    channels : list of str, optional
+        Recorded outputs (patterns), as for :func:`~workbench.solvers.simulate`.
+
+    Raises
+    ------
+    InputError
+        For a system with digital controllers, a solver that is not RK4, a bad name or rate.
+    WorkbenchError
+        If the C compiler fails.
+    """
+    if not name.replace("_", "").isalnum() or not name[:1].isalpha():
+        raise InputError("name", f"an FMU's model identifier must be letters, digits and _, got {name!r}")
+    if not isinstance(solver, RK4):
+        raise InputError("solver", f"an FMU steps with the compiled fixed-step path: expected RK4(...), got {solver!r}")
+    solver.check_system(system)  # continuous only
+    if not (np.isfinite(fs) and fs > 0):
+        raise InputError("fs", f"expected a communication rate in Hz > 0, got {fs!r}")
+    dt = 1.0 / float(fs)
+    substeps = solver.steps_per_sample(fs)
+    y_index = output_selection(system, channels)
+    p = system.parameters(params)
+    xs0 = system.start_state(x0, p) / system.x_scale
+    fns = step_functions(system, dt, substeps, y_index)
+    guid = hashlib.sha256(
+        (
+            "|".join([system.name, repr(dt), str(substeps), *system.p_names, *[system.y_names[j] for j in y_index]])
+        ).encode()
+    ).hexdigest()[:32]
+    guid = f"{guid[:8]}-{guid[8:12]}-{guid[12:16]}-{guid[16:20]}-{guid[20:32]}"
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="fmu-") as tmp:
+        root = Path(tmp) / "fmu"
+        src = root / "sources"
+        binaries = root / "binaries" / "linux64"
+        src.mkdir(parents=True)
+        binaries.mkdir(parents=True)
+        gen = ca.CodeGenerator("wb_model.c", {"with_header": True})
+        for fn in fns:
+            gen.add(fn)
+        gen.generate(str(src) + "/")
+        defaults = [
+            "/* generated by drivetrain-workbench: sizes and start values of this model */",
+            f"#define WB_NX {len(xs0)}",
+            f"#define WB_NP {len(p)}",
+            f"#define WB_NU {len(system.u_names)}",
+            f"#define WB_NY {len(y_index)}",
+            f"#define WB_DT {dt!r}",
+            f'#define WB_GUID "{{{guid}}}"',
+            "static const double wb_x0[] = {"
+            + ", ".join(repr(float(v)) for v in xs0)
+            + (", 0" if not len(xs0) else "")
+            + "};",
+            "static const double wb_p0[] = {"
+            + ", ".join(repr(float(v)) for v in p)
+            + (", 0" if not len(p) else "")
+            + "};",
+            "static const double wb_u0[] = {"
+            + ", ".join(repr(float(v)) for v in system.u_default)
+            + ("0" if not len(system.u_default) else "")
+            + "};",
+        ]
+        (src / "wb_defaults.h").write_text("\n".join(defaults) + "\n")
+        shutil.copy(WRAPPER, src / "fmu_wrapper.c")
+        lib = binaries / f"{name}.so"
+        cmd = [
+            compiler(),
+            "-shared",
+            "-fPIC",
+            "-O2",
+            f"-DWB_MODEL_IDENTIFIER={name}",
+            "-I",
+            str(src),
+            str(src / "wb_model.c"),
+            str(src / "fmu_wrapper.c"),
+            "-o",
+            str(lib),
+            "-lm",
+        ]
+        done = subprocess.run(cmd, capture_output=True, text=True)
+        if done.returncode:
+            raise WorkbenchError(f"compiling the FMU failed: {done.stderr.strip()[-2000:]}")
+        (root / "modelDescription.xml").write_text(model_description(name, guid, system, p, y_index, dt, t_end))
+        path = out_dir / f"{name}.fmu"
+        tmp_zip = out_dir / f".{name}.fmu.part"
+        with zipfile.ZipFile(tmp_zip, "w", zipfile.ZIP_DEFLATED) as z:
+            for f in sorted(root.rglob("*")):
+                if f.is_file():
+                    z.write(f, f.relative_to(root).as_posix())
+        tmp_zip.replace(path)
+    return path

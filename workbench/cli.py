@@ -374,7 +374,7 @@ def add_sweep_parser(sub) -> None:
 def cmd_fmu(args) -> int:
     """``workbench fmu``: one FMI 2.0 Co-Simulation FMU of a problem's case (workbench/fmu.py)."""
     from workbench.fmu import export_fmu
-    from workbench.solvers import RK4
+    from workbench.solvers import RK4, Sampled
 
     problem: Problem
     if args.problem.endswith(SPEC_SUFFIX):
@@ -395,32 +395,25 @@ def cmd_fmu(args) -> int:
         raise InputError("problem", f"{problem.name} does not offer system(case), which an FMU is built from")
     check_positive_flags(args, {"fs": "--fs", "max_step": "--step", "t_end": "--t-end"})
     system = problem.system(case)
-    fs = float(args.fs or problem.fs)
-    solver = RK4(max_step=args.max_step) if args.max_step is not None else RK4(max_step=1.0 / fs)
-    if "rk4" in problem.solvers and args.max_step is None:
-        chosen = problem.solver("rk4")
-        if isinstance(chosen, RK4):
-            solver = chosen
+    settings = {"max_step": args.max_step} if args.max_step is not None else {}
+    solver = problem.solver("rk4", **settings) if "rk4" in problem.solvers else RK4(**settings)
+    if isinstance(solver, Sampled):  # digital control: one control period per communication step
+        fs = float(args.fs or solver.rate)
+    else:
+        fs = float(args.fs or problem.fs)
+        if not isinstance(solver, RK4):
+            solver = RK4(max_step=args.max_step if args.max_step is not None else 1.0 / fs)
     name = "".join(c if c.isalnum() else "_" for c in f"{problem.name}_{case}")
     with OutputFolder(args.out or Path("reports") / "fmu" / name) as folder:
-        try:
-            export_fmu(
-                system,
-                folder.staging,
-                name=name,
-                fs=fs,
-                solver=solver,
-                t_end=float(args.t_end or problem.t_end),
-                channels=getattr(problem, "recorded_channels", lambda c: None)(case),
-            )
-        except InputError as err:
-            if err.field == "solver":
-                raise InputError(
-                    "problem",
-                    f"{problem.name} [{case}]: {err.message.split('; run it with')[0]}; an FMU of a system "
-                    "with digital control (sampled data) is not built yet",
-                ) from None
-            raise
+        export_fmu(
+            system,
+            folder.staging,
+            name=name,
+            fs=fs,
+            solver=solver,
+            t_end=float(args.t_end or problem.t_end),
+            channels=getattr(problem, "recorded_channels", lambda c: None)(case),
+        )
         written = folder.commit()
     for f in written:
         print(f"wrote {f}")
@@ -428,11 +421,16 @@ def cmd_fmu(args) -> int:
 
 
 def add_fmu_parser(sub) -> None:
-    """``workbench fmu``: an FMI 2.0 Co-Simulation FMU of a problem's (continuous) case."""
+    """``workbench fmu``: an FMI 2.0 Co-Simulation FMU of a problem's case."""
     f = sub.add_parser("fmu", help="export a problem's case (or a spec's) as an FMI 2.0 Co-Simulation FMU")
     f.add_argument("problem", help="problem name (see `workbench list`) or a spec file FILE.toml")
     f.add_argument("--case", "--gear", dest="case", default=None, help="the case (default: the problem's first)")
-    f.add_argument("--fs", type=float, default=None, help="communication rate in Hz (default: the problem's fs)")
+    f.add_argument(
+        "--fs",
+        type=float,
+        default=None,
+        help="communication rate in Hz (default: the problem's fs; with digital control its control rate)",
+    )
     f.add_argument("--step", dest="max_step", type=float, default=None, help="largest RK4 step in s")
     f.add_argument("--t-end", type=float, default=None, help="the default experiment's stop time in s")
     f.add_argument("--out", default=None, help="output folder (default: reports/fmu/<problem>_<case>/)")

@@ -19,10 +19,14 @@ needed to run it. What it contains:
 * **Stepping**: the compiled fixed-step path of the workbench (classical RK4, ``substeps``
   steps of the ODE per communication step of ``1/fs``; the algebraic variables eliminated),
   so the communication step is fixed: ``fmi2DoStep`` accepts a whole multiple of it.
+* **Digital control** (a system the workbench runs with ``Sampled``): one communication step
+  is one control period, stepped by the sampled backend's period function (controllers
+  sampled, commands held with their delay, the plant by RK4 in between); the FMU's state
+  holds the holds' pending commands beside the states, and its inputs are the external ones.
 * **Start state**: the system's start values at the export's parameter values (a start value
   that names a parameter follows it only if that parameter is left at its exported value).
 
-Systems with digital controllers (sampled data) are refused for now; see the issue tracker.
+Not built: Model Exchange (the workbench's fixed step is what makes the FMU equal its runs).
 """
 
 from __future__ import annotations
@@ -41,6 +45,7 @@ import numpy as np
 from workbench.errors import InputError, WorkbenchError
 from workbench.solvers.base import output_selection
 from workbench.solvers.fixed_step import RK4, ode_functions, rk4_steps
+from workbench.solvers.sampled import Sampled, SampledLayout, external_rows, period_function
 from workbench.system import System
 
 WRAPPER = Path(__file__).with_name("fmu_wrapper.c")
@@ -67,15 +72,34 @@ def compiler() -> str:
 
 
 def step_functions(system: System, dt: float, substeps: int, y_index: list[int]) -> list[ca.Function]:
-    """``wb_step(x, t, p, u) -> x_next`` (``substeps`` RK4 steps over ``dt``) and ``wb_outputs(x, t, p, u) -> y``
-    (the recorded outputs), as SX functions."""
+    """A continuous system: ``wb_step(x, t, p, u) -> (x_next, y_next)`` (``substeps`` RK4 steps over ``dt``, the
+    recorded outputs at t + dt) and ``wb_outputs(x, t, p, u) -> y`` (at the start), as SX functions."""
     f, y = ode_functions(system, y_index)
-    x, t, p, u = (
-        ca.SX.sym(n, k)
-        for n, k in (("x", system.x.numel()), ("t", 1), ("p", system.p.numel()), ("u", system.u.numel()))
-    )
-    step = ca.Function("wb_step", [x, t, p, u], [rk4_steps(f, t, x, p, u, dt / substeps, substeps)])
+    sizes = (("x", system.x.numel()), ("t", 1), ("p", system.p.numel()), ("u", system.u.numel()))
+    x, t, p, u = (ca.SX.sym(n, k) for n, k in sizes)
+    x_next = rk4_steps(f, t, x, p, u, dt / substeps, substeps)
+    step = ca.Function("wb_step", [x, t, p, u], [x_next, y(t + dt, x_next, p, u)])
     outputs = ca.Function("wb_outputs", [x, t, p, u], [y(t, x, p, u)])
+    return [step, outputs]
+
+
+def sampled_step_functions(system: System, opts: Sampled, substeps: int, y_index: list[int]) -> list[ca.Function]:
+    """A system with digital control: one control period is one communication step. The FMU's state is
+    ``[x; pending]`` (the plant's and controllers' states, and the commands the holds apply next), its
+    inputs the external ones: ``wb_step(xp, t, p, u_ext) -> (xp_next, y_next)`` is
+    :func:`~workbench.solvers.sampled.period_function` with one output sample per period, and
+    ``wb_outputs(xp, t, p, u_ext) -> y`` the outputs with the holds' values applied."""
+    lay = SampledLayout(system)
+    Ts = 1.0 / opts.rate
+    period = period_function(system, lay, Ts, 1, substeps, opts.delay, y_index)
+    nx, nh, ne = len(system.x_names), len(lay.holds), len(lay.iu_ext)
+    XP, T, P, U = ca.MX.sym("xp", nx + nh), ca.MX.sym("t"), ca.MX.sym("p", system.p.numel()), ca.MX.sym("u", ne)
+    x, pending = XP[:nx], XP[nx:]
+    u_pad = U if ne else ca.MX.zeros(external_rows(0), 1)
+    x_next, pending_next, _, Y = period(x, pending, T, P, u_pad)
+    step = ca.Function("wb_step", [XP, T, P, U], [ca.vertcat(x_next, pending_next), Y[:, 0]])
+    _, y = ode_functions(system, y_index)
+    outputs = ca.Function("wb_outputs", [XP, T, P, U], [y(T, x, P, lay.u_full(U, pending))])
     return [step, outputs]
 
 
@@ -90,22 +114,22 @@ def fmu_parameter_name(name: str, taken: set[str]) -> str:
 
 
 def model_description(
-    name: str, guid: str, system: System, p: np.ndarray, y_index: list[int], dt: float, t_end: float
+    name: str, guid: str, system: System, p: np.ndarray, inputs: list[str], y_index: list[int], dt: float, t_end: float
 ) -> str:
     """``modelDescription.xml`` (FMI 2.0, Co-Simulation) of the exported system."""
-    units = sorted(
-        {s.unit for s in [*system.p_signals, *system.u_signals, *(system.y_signals[j] for j in y_index)] if s.unit}
-    )
+    u_signals = [system.u_signals[system.u_names.index(n)] for n in inputs]
+    units = sorted({s.unit for s in [*system.p_signals, *u_signals, *(system.y_signals[j] for j in y_index)] if s.unit})
     rows, outputs = [], []
     vr = 0
-    taken = set(system.u_names) | {system.y_names[j] for j in y_index}
+    taken = set(inputs) | {system.y_names[j] for j in y_index}
     for i, (pn, sig) in enumerate(zip(system.p_names, system.p_signals)):
         rows.append(
             (vr, fmu_parameter_name(pn, taken), "parameter", "fixed", "", sig.unit, f' start="{float(p[i])!r}"')
         )
         vr += 1
-    for j, (un, sig) in enumerate(zip(system.u_names, system.u_signals)):
-        rows.append((vr, un, "input", "continuous", "", sig.unit, f' start="{float(system.u_default[j])!r}"'))
+    for un, sig in zip(inputs, u_signals):
+        u_start = float(system.u_default[system.u_names.index(un)])
+        rows.append((vr, un, "input", "continuous", "", sig.unit, f' start="{u_start!r}"'))
         vr += 1
     for j in y_index:
         sig = system.y_signals[j]
@@ -152,7 +176,7 @@ def export_fmu(
     *,
     name: str,
     fs: float,
-    solver: RK4,
+    solver: RK4 | Sampled,
     t_end: float = 1.0,
     params: dict | None = None,
     x0: dict | None = None,
@@ -170,8 +194,9 @@ def export_fmu(
         Model identifier: letters, digits and ``_``.
     fs : float
         Communication rate, Hz: the FMU steps by ``1/fs`` (or whole multiples).
-    solver : RK4
-        The step: ``solver.steps_per_sample(fs)`` RK4 steps per communication step.
+    solver : RK4 or Sampled
+        The step: ``solver.steps_per_sample(fs)`` RK4 steps per communication step; for a system
+        with digital control the sampled backend's settings (``fs`` must be its control rate).
     t_end : float
         The default experiment's stop time, s.
     params, x0 : dict, optional
@@ -182,26 +207,46 @@ def export_fmu(
     Raises
     ------
     InputError
-        For a system with digital controllers, a solver that is not RK4, a bad name or rate.
+        For a solver that is not RK4 or Sampled(inner=RK4(...)), one that cannot run the system, a bad
+        name or rate.
     WorkbenchError
         If the C compiler fails.
     """
     if not name.replace("_", "").isalnum() or not name[:1].isalpha():
         raise InputError("name", f"an FMU's model identifier must be letters, digits and _, got {name!r}")
-    if not isinstance(solver, RK4):
-        raise InputError("solver", f"an FMU steps with the compiled fixed-step path: expected RK4(...), got {solver!r}")
-    solver.check_system(system)  # continuous only
     if not (np.isfinite(fs) and fs > 0):
         raise InputError("fs", f"expected a communication rate in Hz > 0, got {fs!r}")
-    dt = 1.0 / float(fs)
-    substeps = solver.steps_per_sample(fs)
     y_index = output_selection(system, channels)
     p = system.parameters(params)
     xs0 = system.start_state(x0, p) / system.x_scale
-    fns = step_functions(system, dt, substeps, y_index)
+    inputs = list(system.u_names)
+    u0 = np.asarray(system.u_default, dtype=float)
+    if isinstance(solver, Sampled):
+        solver.check_system(system)
+        if not isinstance(solver.inner, RK4):
+            raise InputError("solver", "an FMU steps with the compiled path: the sampled backend's inner RK4(...)")
+        if abs(fs - solver.rate) > 1e-9 * solver.rate:
+            raise InputError(
+                "fs", f"an FMU with digital control steps one control period: fs must be {solver.rate:g} Hz"
+            )
+        lay = SampledLayout(system)
+        dt = 1.0 / solver.rate
+        fns = sampled_step_functions(system, solver, solver.inner.steps_per_sample(fs), y_index)
+        xs0 = np.concatenate([xs0, u0[lay.iu_hold]])  # the holds start at their inputs' values, as in a run
+        inputs = [system.u_names[i] for i in lay.iu_ext]
+        u0 = u0[lay.iu_ext]
+    elif isinstance(solver, RK4):
+        solver.check_system(system)  # continuous only
+        dt = 1.0 / float(fs)
+        fns = step_functions(system, dt, solver.steps_per_sample(fs), y_index)
+    else:
+        raise InputError(
+            "solver",
+            f"an FMU steps with the compiled path: expected RK4(...) or Sampled(inner=RK4(...)), got {solver!r}",
+        )
     guid = hashlib.sha256(
         (
-            "|".join([system.name, repr(dt), str(substeps), *system.p_names, *[system.y_names[j] for j in y_index]])
+            "|".join([system.name, repr(dt), repr(solver), *system.p_names, *[system.y_names[j] for j in y_index]])
         ).encode()
     ).hexdigest()[:32]
     guid = f"{guid[:8]}-{guid[8:12]}-{guid[12:16]}-{guid[16:20]}-{guid[20:32]}"
@@ -221,7 +266,7 @@ def export_fmu(
             "/* generated by drivetrain-workbench: sizes and start values of this model */",
             f"#define WB_NX {len(xs0)}",
             f"#define WB_NP {len(p)}",
-            f"#define WB_NU {len(system.u_names)}",
+            f"#define WB_NU {len(inputs)}",
             f"#define WB_NY {len(y_index)}",
             f"#define WB_DT {dt!r}",
             f'#define WB_GUID "{{{guid}}}"',
@@ -234,8 +279,8 @@ def export_fmu(
             + (", 0" if not len(p) else "")
             + "};",
             "static const double wb_u0[] = {"
-            + ", ".join(repr(float(v)) for v in system.u_default)
-            + ("0" if not len(system.u_default) else "")
+            + ", ".join(repr(float(v)) for v in u0)
+            + ("0" if not len(u0) else "")
             + "};",
         ]
         (src / "wb_defaults.h").write_text("\n".join(defaults) + "\n")
@@ -258,7 +303,7 @@ def export_fmu(
         done = subprocess.run(cmd, capture_output=True, text=True)
         if done.returncode:
             raise WorkbenchError(f"compiling the FMU failed: {done.stderr.strip()[-2000:]}")
-        (root / "modelDescription.xml").write_text(model_description(name, guid, system, p, y_index, dt, t_end))
+        (root / "modelDescription.xml").write_text(model_description(name, guid, system, p, inputs, y_index, dt, t_end))
         path = out_dir / f"{name}.fmu"
         tmp_zip = out_dir / f".{name}.fmu.part"
         with zipfile.ZipFile(tmp_zip, "w", zipfile.ZIP_DEFLATED) as z:

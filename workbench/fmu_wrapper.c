@@ -1,7 +1,8 @@
 /* FMI 2.0 Co-Simulation wrapper of a drivetrain-workbench model (workbench/fmu.py).
  *
- * The model is CasADi's generated code (wb_model.c): wb_step(x, t, p, u) -> x_next over one
- * communication step WB_DT and wb_outputs(x, t, p, u) -> y. Value references: parameters 0 .. NP-1, inputs NP .. NP+NU-1,
+ * The model is CasADi's generated code (wb_model.c): wb_step(x, t, p, u) -> (x_next, y_next) over one
+ * communication step WB_DT (for digital control x holds the holds' pending commands too, and the step
+ * is one control period) and wb_outputs(x, t, p, u) -> y at the start. Value references: parameters 0 .. NP-1, inputs NP .. NP+NU-1,
  * outputs NP+NU .. NP+NU+NY-1. The declarations below follow the FMI 2.0 standard's C API.
  */
 #include <math.h>
@@ -172,7 +173,7 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint
     for (long k = 0; k < n; k++) {
         double t = currentCommunicationPoint + (double)k * WB_DT;
         m->arg[0] = m->x; m->arg[1] = &t; m->arg[2] = m->pf; m->arg[3] = m->u;
-        m->res[0] = xn;
+        m->res[0] = xn; m->res[1] = m->y; /* the outputs at the end of the step, as the run records them */
         if (wb_step(m->arg, m->res, m->iw, m->w, 0)) { say(m, fmi2Error, "the step failed"); return fmi2Error; }
         for (int i = 0; i < WB_NX; i++) {
             if (!isfinite(xn[i])) { say(m, fmi2Error, "the states are not finite (the model diverged)"); return fmi2Error; }
@@ -180,7 +181,6 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint
         memcpy(m->x, xn, sizeof(double) * WB_NX);
     }
     m->t = currentCommunicationPoint + communicationStepSize;
-    if (outputs(m)) { say(m, fmi2Error, "evaluating the outputs failed"); return fmi2Error; }
     return fmi2OK;
 }
 

@@ -10,7 +10,7 @@ from workbench.solvers import IDAS, RK4
 fmpy = pytest.importorskip("fmpy")
 
 
-def test_the_fmu_of_the_dynamic_gear_start_up_matches_the_workbench(tmp_path, capsys):
+def test_the_fmu_of_the_dynamic_gear_start_up_matches_the_workbench(tmp_path):
     from fmpy import simulate_fmu
 
     out = tmp_path / "fmu"
@@ -26,6 +26,20 @@ def test_the_fmu_of_the_dynamic_gear_start_up_matches_the_workbench(tmp_path, ca
         span = np.ptp(tight[ch])
         assert np.max(np.abs(run[ch] - same_step[ch])) < 1e-12 * max(span, 1.0)  # the same compiled step
         assert np.max(np.abs(run[ch] - tight[ch])) < 1e-4 * span  # and the tight reference
-    # digital control inside an FMU is not built yet: refused in one line
-    assert main(["fmu", "kinelectric-startup", "--gear", "dynamic", "--out", str(tmp_path / "m")]) == 2
-    assert "digital control" in capsys.readouterr().err
+
+
+def test_the_fmu_of_the_machines_with_digital_control_matches_the_workbench(tmp_path):
+    from fmpy import simulate_fmu
+
+    from problems.kinelectric import startup_problem
+
+    out = tmp_path / "fmu"
+    assert main(["fmu", "kinelectric-startup", "--gear", "dynamic", "--out", str(out)]) == 0
+    fmus = list(out.glob("*.fmu"))
+    assert len(fmus) == 1
+    channels = ["ring.speed", "carrier.torque"]
+    run = simulate_fmu(str(fmus[0]), stop_time=0.1, output_interval=1 / 16e3, output=channels)
+    ref = startup_problem().run("dynamic", t_end=0.1)  # what `workbench run kinelectric-startup` runs, 80 kHz
+    for ch in channels:
+        span = np.ptp(ref[ch])
+        assert np.max(np.abs(run[ch] - ref[ch][::5])) < 1e-4 * span  # measured: ~1e-14 (the same steps)

@@ -43,3 +43,22 @@ def planetary(sun, ring, *, table_sp, table_rp, extra=(), conns=(), **gear_optio
         ("carrier.flange", "gear.carrier"),
     ]
     return System(blocks, base + list(conns)), gear
+
+
+def two_inertia_shaft(k=1e4, name="two-inertia"):
+    """A motor inertia (10 g m²) driving a load (20 g m²) through a shaft of stiffness ``k`` (N m/rad, damping
+    0.05 N m s/rad), driven by the external torque ``motor.torque_ref``; first mode sqrt(k (1/J1 + 1/J2))."""
+    from workbench.components.mechanics import Inertia, TorqueActuator
+    from workbench.components.shaft import Shaft
+
+    return System(
+        [
+            Inertia("m", 0.01, angle_scale=1, speed_scale=1),
+            Inertia("l", 0.02, angle_scale=1, speed_scale=1),
+            Shaft("shaft", k, 0.05),
+            TorqueActuator("motor"),
+        ],
+        [("motor.flange", "m.flange"), ("m.flange", "shaft.a"), ("shaft.b", "l.flange")],
+        external=["motor.torque_ref"],
+        name=name,
+    )

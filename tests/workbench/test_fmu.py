@@ -2,10 +2,9 @@
 
 import numpy as np
 import pytest
+from builders import two_inertia_shaft
 
-from workbench import InputError, System, simulate
-from workbench.components.mechanics import Inertia, TorqueActuator
-from workbench.components.shaft import Shaft
+from workbench import InputError, simulate
 from workbench.fmu import PARAMETER_SUFFIX, export_fmu
 from workbench.solvers import RK4
 
@@ -13,17 +12,8 @@ fmpy = pytest.importorskip("fmpy")
 
 
 def two_inertia():
-    return System(
-        [
-            Inertia("m", 0.01, angle_scale=1, speed_scale=1),
-            Inertia("l", 0.02, angle_scale=1, speed_scale=1),
-            Shaft("shaft", 1e4, 0.05),
-            TorqueActuator("motor"),
-        ],
-        [("motor.flange", "m.flange"), ("m.flange", "shaft.a"), ("shaft.b", "l.flange")],
-        external=["motor.torque_ref"],
-        name="two-inertia",
-    )
+    """The shared two-inertia drivetrain (tests/builders.py)."""
+    return two_inertia_shaft()
 
 
 def test_an_fmu_run_by_fmpy_is_the_workbench_run(tmp_path):

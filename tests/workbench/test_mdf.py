@@ -3,28 +3,16 @@
 import numpy as np
 import pytest
 import scipy.io
+from builders import two_inertia_shaft
 
 from linearize.identification import load_record
 from workbench import InputError, Results
-from workbench.components.mechanics import Inertia, TorqueActuator
-from workbench.components.shaft import Shaft
 from workbench.mdf import mf4_provenance, read_mf4
 from workbench.solvers import RK4, Recording, simulate
-from workbench.system import System
 
 
 def run(tmp_path, **rec):
-    system = System(
-        [
-            Inertia("m", 0.01, angle_scale=1, speed_scale=1),
-            Inertia("l", 0.02, angle_scale=1, speed_scale=1),
-            Shaft("shaft", 1e4, 0.05),
-            TorqueActuator("motor"),
-        ],
-        [("motor.flange", "m.flange"), ("m.flange", "shaft.a"), ("shaft.b", "l.flange")],
-        external=["motor.torque_ref"],
-        name="two-inertia",
-    )
+    system = two_inertia_shaft()
     torque = {"motor.torque_ref": lambda t: np.sin(40.0 * t) + (t > 0.1)}
     recording = Recording(tmp_path / "run.h5", **rec) if rec else None
     return simulate(

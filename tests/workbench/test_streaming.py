@@ -6,10 +6,9 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+from builders import two_inertia_shaft
 
-from workbench import InputError, Results, SolverError, System, simulate
-from workbench.components.mechanics import Inertia, TorqueActuator
-from workbench.components.shaft import Shaft
+from workbench import InputError, Results, SolverError, simulate
 from workbench.decimation import ATTENUATION_DB, Decimator, anti_alias_taps
 from workbench.result_file import STREAM_FORMAT
 from workbench.solvers import RK4, Recording
@@ -57,18 +56,8 @@ def test_decimation_passes_the_pass_band_without_delay_and_stops_what_would_alia
 
 
 def two_inertia(k=1e4):
-    """Motor inertia driving a load through a shaft (first mode sqrt(k (1/J1 + 1/J2)))."""
-    return System(
-        [
-            Inertia("m", 0.01, angle_scale=1, speed_scale=1),
-            Inertia("l", 0.02, angle_scale=1, speed_scale=1),
-            Shaft("shaft", k, 0.05),
-            TorqueActuator("motor"),
-        ],
-        [("motor.flange", "m.flange"), ("m.flange", "shaft.a"), ("shaft.b", "l.flange")],
-        external=["motor.torque_ref"],
-        name="two-inertia",
-    )
+    """The shared two-inertia drivetrain (tests/builders.py)."""
+    return two_inertia_shaft(k)
 
 
 TORQUE = {"motor.torque_ref": lambda t: np.sin(40.0 * t) + (t > 0.1)}

@@ -196,6 +196,8 @@ class System:
     name : str
         Name of the system (goes into result metadata).
 
+    Notes
+    -----
     The CasADi functions are built on first use and cached (:meth:`cached`);
     parameters are symbolic, so changing a value needs no rebuild.
     """

@@ -310,7 +310,10 @@ class StartupProblem:
         with ``settings``; with torque sources the continuous backend ``name`` (default IDAS)."""
         defaults = {"rk4": RK4(max_step=RK4_STEP), "cvodes": CVODES(), "idas": IDAS()}
         if self.drives != "machines":
-            return choose_solver({k: defaults[k] for k in self.solvers}, name, self.name, **settings)
+            # rtol = atol = 1e-8: at IDAS's own default (1e-6) the dynamic gear's carrier torque is 1.6e-4 of its
+            # range off an rtol 1e-10 run over 0.1 s; at 1e-8 it is 2e-6, for about 10 % more time
+            continuous = {"idas": IDAS(rtol=1e-8, atol=1e-8), "cvodes": CVODES(rtol=1e-8, atol=1e-8), "rk4": RK4()}
+            return choose_solver({k: continuous[k] for k in self.solvers}, name, self.name, **settings)
         inner = choose_solver(defaults, name, self.name, **settings)
         assert isinstance(inner, (RK4, CVODES, IDAS))
         return Sampled(rate=self.settings.control_rate, inner=inner)

@@ -22,10 +22,12 @@ def test_the_fmu_of_the_dynamic_gear_start_up_matches_the_workbench(tmp_path):
     problem = startup_problem_torque_sources()
     same_step = problem.run("dynamic", t_end=0.1, solver=RK4(max_step=12.5e-6))
     tight = problem.run("dynamic", t_end=0.1, solver=IDAS(rtol=1e-10, atol=1e-10))
+    default = problem.run("dynamic", t_end=0.1)  # what `workbench run ... --t-end 0.1` runs (IDAS, 1e-8)
     for ch in channels:
         span = np.ptp(tight[ch])
         assert np.max(np.abs(run[ch] - same_step[ch])) < 1e-12 * max(span, 1.0)  # the same compiled step
-        assert np.max(np.abs(run[ch] - tight[ch])) < 1e-4 * span  # and the tight reference
+        assert np.max(np.abs(run[ch] - tight[ch])) < 1e-4 * span  # the tight reference (measured: 1.6e-7)
+        assert np.max(np.abs(run[ch] - default[ch])) < 1e-4 * span  # the command's run (measured: 2e-6)
 
 
 def test_the_fmu_of_the_machines_with_digital_control_matches_the_workbench(tmp_path):

@@ -1,4 +1,4 @@
-"""FMI 2.0 Co-Simulation FMUs of continuous systems, built from the generated C code.
+"""FMI 2.0 FMUs (Co-Simulation; and Model Exchange for continuous systems), built from the generated C code.
 
 :func:`export_fmu` writes one ``.fmu`` (a zip) holding ``modelDescription.xml``, the C sources
 (CasADi's generated code for one communication step and for the recorded outputs, and this
@@ -26,7 +26,10 @@ needed to run it. What it contains:
 * **Start state**: the system's start values at the export's parameter values (a start value
   that names a parameter follows it only if that parameter is left at its exported value).
 
-Not built: Model Exchange (the workbench's fixed step is what makes the FMU equal its runs).
+* **Model Exchange** (continuous systems): the same FMU also exposes the ODE form: the states
+  (the outputs of the same names, in physical units, their scales as nominal values) and
+  ``der(<state>)``, for the importing tool's own integrator. No event indicators: a contact or
+  backlash switch inside the equations is left to that integrator's step control.
 """
 
 from __future__ import annotations
@@ -73,14 +76,16 @@ def compiler() -> str:
 
 def step_functions(system: System, dt: float, substeps: int, y_index: list[int]) -> list[ca.Function]:
     """A continuous system: ``wb_step(x, t, p, u) -> (x_next, y_next)`` (``substeps`` RK4 steps over ``dt``, the
-    recorded outputs at t + dt) and ``wb_outputs(x, t, p, u) -> y`` (at the start), as SX functions."""
+    recorded outputs at t + dt), ``wb_outputs(x, t, p, u) -> y`` (at the start) and, for Model Exchange,
+    ``wb_rhs(x, t, p, u) -> dx/dt`` of the scaled states, as SX functions."""
     f, y = ode_functions(system, y_index)
     sizes = (("x", system.x.numel()), ("t", 1), ("p", system.p.numel()), ("u", system.u.numel()))
     x, t, p, u = (ca.SX.sym(n, k) for n, k in sizes)
     x_next = rk4_steps(f, t, x, p, u, dt / substeps, substeps)
     step = ca.Function("wb_step", [x, t, p, u], [x_next, y(t + dt, x_next, p, u)])
     outputs = ca.Function("wb_outputs", [x, t, p, u], [y(t, x, p, u)])
-    return [step, outputs]
+    rhs = ca.Function("wb_rhs", [x, t, p, u], [f(t, x, p, u)])  # Model Exchange: dx/dt of the scaled states
+    return [step, outputs, rhs]
 
 
 def sampled_step_functions(system: System, opts: Sampled, substeps: int, y_index: list[int]) -> list[ca.Function]:
@@ -114,9 +119,19 @@ def fmu_parameter_name(name: str, taken: set[str]) -> str:
 
 
 def model_description(
-    name: str, guid: str, system: System, p: np.ndarray, inputs: list[str], y_index: list[int], dt: float, t_end: float
+    name: str,
+    guid: str,
+    system: System,
+    p: np.ndarray,
+    inputs: list[str],
+    y_index: list[int],
+    dt: float,
+    t_end: float,
+    x0: np.ndarray | None = None,
 ) -> str:
-    """``modelDescription.xml`` (FMI 2.0, Co-Simulation) of the exported system."""
+    """``modelDescription.xml`` (FMI 2.0) of the exported system: Co-Simulation, and Model Exchange where ``x0``
+    (the physical start state of a continuous system) is given: its states are then the outputs of the same
+    names (initial exact) with ``der(<state>)`` beside them."""
     u_signals = [system.u_signals[system.u_names.index(n)] for n in inputs]
     units = sorted({s.unit for s in [*system.p_signals, *u_signals, *(system.y_signals[j] for j in y_index)] if s.unit})
     rows, outputs = [], []
@@ -131,11 +146,23 @@ def model_description(
         u_start = float(system.u_default[system.u_names.index(un)])
         rows.append((vr, un, "input", "continuous", "", sig.unit, f' start="{u_start!r}"'))
         vr += 1
+    state_row: dict[str, int] = {}
     for j in y_index:
-        sig = system.y_signals[j]
-        rows.append((vr, system.y_names[j], "output", "continuous", "", sig.unit, ""))
+        sig, yn = system.y_signals[j], system.y_names[j]
+        if x0 is not None and yn in system.x_names:
+            start = f' start="{float(x0[system.x_names.index(yn)])!r}"'
+            rows.append((vr, yn, "output", "continuous", ' initial="exact"', sig.unit, start))
+            state_row[yn] = len(rows)
+        else:
+            rows.append((vr, yn, "output", "continuous", "", sig.unit, ""))
         outputs.append(len(rows))
         vr += 1
+    derivatives = []
+    if x0 is not None:
+        for xn in system.x_names:
+            rows.append((vr, f"der({xn})", "local", "continuous", "", "", f' derivative="{state_row[xn]}"'))
+            derivatives.append(len(rows))
+            vr += 1
     lines = [
         '<?xml version="1.0" encoding="UTF-8"?>',
         f'<fmiModelDescription fmiVersion="2.0" modelName="{escape(name)}" guid="{{{guid}}}" '
@@ -144,6 +171,11 @@ def model_description(
         f'  <CoSimulation modelIdentifier="{escape(name)}" canHandleVariableCommunicationStepSize="false" '
         'canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true"/>',
     ]
+    if x0 is not None:
+        lines.append(
+            f'  <ModelExchange modelIdentifier="{escape(name)}" canBeInstantiatedOnlyOncePerProcess="false" '
+            'canNotUseMemoryManagementFunctions="true"/>'
+        )
     if units:
         lines.append("  <UnitDefinitions>")
         lines += [f'    <Unit name="{escape(u)}"/>' for u in units]
@@ -162,8 +194,13 @@ def model_description(
         lines.append("    <Outputs>")
         lines += [f'      <Unknown index="{k}"/>' for k in outputs]
         lines.append("    </Outputs>")
+    if derivatives:
+        lines.append("    <Derivatives>")
+        lines += [f'      <Unknown index="{k}"/>' for k in derivatives]
+        lines.append("    </Derivatives>")
+    unknowns = sorted([k for k in outputs if k not in state_row.values()] + derivatives)
     lines.append("    <InitialUnknowns>")
-    lines += [f'      <Unknown index="{k}"/>' for k in outputs]
+    lines += [f'      <Unknown index="{k}"/>' for k in unknowns]
     lines.append("    </InitialUnknowns>")
     lines.append("  </ModelStructure>")
     lines.append("</fmiModelDescription>")
@@ -221,6 +258,7 @@ def export_fmu(
     xs0 = system.start_state(x0, p) / system.x_scale
     inputs = list(system.u_names)
     u0 = np.asarray(system.u_default, dtype=float)
+    x0_physical = None  # set for a continuous system: it is also a Model Exchange FMU
     if isinstance(solver, Sampled):
         solver.check_system(system)
         if not isinstance(solver.inner, RK4):
@@ -239,6 +277,7 @@ def export_fmu(
         solver.check_system(system)  # continuous only
         dt = 1.0 / float(fs)
         fns = step_functions(system, dt, solver.steps_per_sample(fs), y_index)
+        x0_physical = xs0 * system.x_scale
     else:
         raise InputError(
             "solver",
@@ -269,6 +308,11 @@ def export_fmu(
             f"#define WB_NU {len(inputs)}",
             f"#define WB_NY {len(y_index)}",
             f"#define WB_DT {dt!r}",
+            f"#define WB_ME {0 if x0_physical is None else 1}",
+            "static const double wb_xs[] = {"
+            + ", ".join(repr(float(v)) for v in (system.x_scale if x0_physical is not None else []))
+            + ("0" if x0_physical is None or not len(system.x_scale) else "")
+            + "};",
             f'#define WB_GUID "{{{guid}}}"',
             "static const double wb_x0[] = {"
             + ", ".join(repr(float(v)) for v in xs0)
@@ -303,7 +347,9 @@ def export_fmu(
         done = subprocess.run(cmd, capture_output=True, text=True)
         if done.returncode:
             raise WorkbenchError(f"compiling the FMU failed: {done.stderr.strip()[-2000:]}")
-        (root / "modelDescription.xml").write_text(model_description(name, guid, system, p, inputs, y_index, dt, t_end))
+        (root / "modelDescription.xml").write_text(
+            model_description(name, guid, system, p, inputs, y_index, dt, t_end, x0_physical)
+        )
         path = out_dir / f"{name}.fmu"
         tmp_zip = out_dir / f".{name}.fmu.part"
         with zipfile.ZipFile(tmp_zip, "w", zipfile.ZIP_DEFLATED) as z:

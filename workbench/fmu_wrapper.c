@@ -41,9 +41,17 @@ typedef struct {
 #define NVAR (WB_NP + WB_NU + WB_NY)
 
 typedef struct {
-    double x[WB_NX + 1], p[WB_NP + 1], pf[WB_NP + 1], u[WB_NU + 1], y[WB_NY + 1];
+    fmi2Boolean newDiscreteStatesNeeded, terminateSimulation, nominalsOfContinuousStatesChanged,
+        valuesOfContinuousStatesChanged, nextEventTimeDefined;
+    fmi2Real nextEventTime;
+} fmi2EventInfo;
+
+typedef struct {
+    double x[WB_NX + 1], p[WB_NP + 1], pf[WB_NP + 1], u[WB_NU + 1], y[WB_NY + 1], dx[WB_NX + 1];
     double t;
     int initialised;
+    int me;    /* instantiated for Model Exchange: outputs and derivatives are evaluated when asked */
+    int dirty; /* x, t or u changed since the outputs and derivatives were last evaluated */
     const fmi2CallbackFunctions *cb;
     char name[128];
     casadi_real *w;
@@ -60,6 +68,9 @@ static int work(Model *m) {
     casadi_int a = 0, r = 0, i = 0, w = 0, a1, r1, i1, w1;
     wb_step_work(&a1, &r1, &i1, &w1); if (a1 > a) a = a1; if (r1 > r) r = r1; if (i1 > i) i = i1; if (w1 > w) w = w1;
     wb_outputs_work(&a1, &r1, &i1, &w1); if (a1 > a) a = a1; if (r1 > r) r = r1; if (i1 > i) i = i1; if (w1 > w) w = w1;
+#if WB_ME
+    wb_rhs_work(&a1, &r1, &i1, &w1); if (a1 > a) a = a1; if (r1 > r) r = r1; if (i1 > i) i = i1; if (w1 > w) w = w1;
+#endif
     m->arg = calloc((size_t)a + 1, sizeof(*m->arg));
     m->res = calloc((size_t)r + 1, sizeof(*m->res));
     m->iw = calloc((size_t)i + 1, sizeof(*m->iw));
@@ -77,6 +88,21 @@ static int outputs(Model *m) {
     m->arg[0] = m->x; m->arg[1] = &t; m->arg[2] = m->pf; m->arg[3] = m->u;
     m->res[0] = m->y;
     return wb_outputs(m->arg, m->res, m->iw, m->w, 0);
+}
+
+/* Model Exchange: outputs and the physical derivatives at the current (t, x, u). */
+static int evaluate(Model *m) {
+    if (!m->dirty) return 0;
+    if (outputs(m)) return 1;
+#if WB_ME
+    double t = m->t, rate[WB_NX + 1];
+    m->arg[0] = m->x; m->arg[1] = &t; m->arg[2] = m->pf; m->arg[3] = m->u;
+    m->res[0] = rate;
+    if (wb_rhs(m->arg, m->res, m->iw, m->w, 0)) return 1;
+    for (int i = 0; i < WB_NX; i++) m->dx[i] = rate[i] * wb_xs[i];
+#endif
+    m->dirty = 0;
+    return 0;
 }
 
 static void reset(Model *m) {
@@ -101,7 +127,12 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
     if (!m) return NULL;
     m->cb = functions;
     strncpy(m->name, instanceName ? instanceName : "", sizeof(m->name) - 1);
-    if (fmuType != fmi2CoSimulation) { say(m, fmi2Error, "this FMU supports Co-Simulation only"); free(m); return NULL; }
+    if (fmuType != fmi2CoSimulation && !(WB_ME && fmuType == fmi2ModelExchange)) {
+        say(m, fmi2Error, "this FMU supports Co-Simulation only (a system with digital control)");
+        free(m);
+        return NULL;
+    }
+    m->me = fmuType == fmi2ModelExchange;
     if (!guid || strcmp(guid, WB_GUID) != 0) { say(m, fmi2Error, "GUID does not match the modelDescription.xml"); free(m); return NULL; }
     if (!work(m)) { free(m); return NULL; }
     reset(m);
@@ -125,7 +156,8 @@ EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return
 
 EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     Model *m = (Model *)c;
-    if (derive(m) || outputs(m)) { say(m, fmi2Error, "evaluating the model failed"); return fmi2Error; }
+    m->dirty = 1;
+    if (derive(m) || (m->me ? evaluate(m) : outputs(m))) { say(m, fmi2Error, "evaluating the model failed"); return fmi2Error; }
     m->initialised = 1;
     return fmi2OK;
 }
@@ -135,11 +167,13 @@ EXPORT fmi2Status fmi2Reset(fmi2Component c) { reset((Model *)c); return fmi2OK;
 
 EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
     Model *m = (Model *)c;
+    if (m->me && m->initialised && evaluate(m)) { say(m, fmi2Error, "evaluating the model failed"); return fmi2Error; }
     for (size_t k = 0; k < nvr; k++) {
         unsigned int r = vr[k];
         if (r < WB_NP) value[k] = m->initialised ? m->pf[r] : m->p[r];
         else if (r < WB_NP + WB_NU) value[k] = m->u[r - WB_NP];
         else if (r < NVAR) value[k] = m->y[r - WB_NP - WB_NU];
+        else if (WB_ME && r < NVAR + WB_NX) value[k] = m->dx[r - NVAR];
         else { say(m, fmi2Error, "unknown value reference"); return fmi2Error; }
     }
     return fmi2OK;
@@ -154,6 +188,7 @@ EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], si
             m->p[r] = value[k];
         } else if (r < WB_NP + WB_NU) {
             m->u[r - WB_NP] = value[k];
+            m->dirty = 1;
         } else { say(m, fmi2Error, "only parameters and inputs can be set"); return fmi2Error; }
     }
     return fmi2OK;
@@ -248,4 +283,52 @@ EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, 
 }
 EXPORT fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *v) {
     (void)c; (void)s; (void)v; return fmi2Error;
+}
+
+/* Model Exchange (continuous systems): the ODE form for the importer's integrator; no events. */
+EXPORT fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {
+    Model *m = (Model *)c; m->t = time; m->dirty = 1; return fmi2OK;
+}
+EXPORT fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
+    Model *m = (Model *)c;
+    if (nx != WB_NX) { say(m, fmi2Error, "wrong number of states"); return fmi2Error; }
+    for (size_t i = 0; i < nx; i++) m->x[i] = x[i] / wb_xs[i];
+    m->dirty = 1;
+    return fmi2OK;
+}
+EXPORT fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
+    Model *m = (Model *)c;
+    if (nx != WB_NX) { say(m, fmi2Error, "wrong number of states"); return fmi2Error; }
+    for (size_t i = 0; i < nx; i++) x[i] = m->x[i] * wb_xs[i];
+    return fmi2OK;
+}
+EXPORT fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx) {
+    Model *m = (Model *)c;
+    if (nx != WB_NX) { say(m, fmi2Error, "wrong number of states"); return fmi2Error; }
+    if (!WB_ME || evaluate(m)) { say(m, fmi2Error, "evaluating the derivatives failed"); return fmi2Error; }
+    memcpy(dx, m->dx, sizeof(double) * nx);
+    return fmi2OK;
+}
+EXPORT fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx) {
+    (void)c;
+    for (size_t i = 0; i < nx && i < WB_NX; i++) x_nominal[i] = fabs(wb_xs[i]) > 0 ? fabs(wb_xs[i]) : 1.0;
+    return fmi2OK;
+}
+EXPORT fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real ind[], size_t ni) {
+    (void)c; (void)ind; return ni ? fmi2Error : fmi2OK;
+}
+EXPORT fmi2Status fmi2EnterEventMode(fmi2Component c) { (void)c; return fmi2OK; }
+EXPORT fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) {
+    (void)c;
+    info->newDiscreteStatesNeeded = 0; info->terminateSimulation = 0;
+    info->nominalsOfContinuousStatesChanged = 0; info->valuesOfContinuousStatesChanged = 0;
+    info->nextEventTimeDefined = 0; info->nextEventTime = 0.0;
+    return fmi2OK;
+}
+EXPORT fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { (void)c; return fmi2OK; }
+EXPORT fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
+                                              fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation) {
+    (void)c; (void)noSetFMUStatePriorToCurrentPoint;
+    *enterEventMode = 0; *terminateSimulation = 0;
+    return fmi2OK;
 }

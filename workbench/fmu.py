@@ -45,6 +45,7 @@ from xml.sax.saxutils import escape
 import casadi as ca
 import numpy as np
 
+from workbench.compile_cache import resolve_compiler
 from workbench.errors import InputError, WorkbenchError
 from workbench.solvers.base import output_selection
 from workbench.solvers.fixed_step import RK4, ode_functions, rk4_steps
@@ -56,21 +57,17 @@ WRAPPER = Path(__file__).with_name("fmu_wrapper.c")
 
 
 def compiler() -> str:
-    """The C compiler: ``$CC`` (as for the compiled runs), else ``cc`` or ``gcc`` on the path.
+    """The C compiler of the compiled runs (:func:`workbench.compile_cache.resolve_compiler`: ``$CC``, else ``cc``
+    or ``gcc``).
 
     Raises
     ------
     InputError
-        ``CC`` if it names no program, or none is found.
+        ``CC`` if ``$CC`` names no program, or no compiler is found.
     """
-    import os
-
-    name = os.environ.get("CC", "").strip()
-    found = shutil.which(name) if name else (shutil.which("cc") or shutil.which("gcc"))
+    found = resolve_compiler()
     if not found:
-        raise InputError(
-            "CC", f"no C compiler found ({'$CC = ' + repr(name) if name else 'cc, gcc'}); an FMU is compiled C"
-        )
+        raise InputError("CC", "no C compiler found (cc, gcc); an FMU is compiled C: set $CC or install one")
     return found
 
 

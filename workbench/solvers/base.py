@@ -164,13 +164,9 @@ INPUT_BLOCK = 1 << 16
 """Samples per block when inputs are evaluated (or checked) for a run whose result is not held in memory."""
 
 
-def input_block(system: System, inputs: Mapping[str, InputValue] | None, k0: int, k1: int, fs: float) -> np.ndarray:
-    """External inputs at output samples k0 … k1−1 of the grid k / fs, shape (nu, k1 − k0).
-
-    Column k holds on (t_{k−1}, t_k] and takes its value at the left end
-    t_{k−1} (t_0 for k = 0). A function of time is evaluated on the block's
-    left ends only, so it must be pointwise (vectorised, each value depending
-    on its own time).
+def inputs_at(system: System, inputs: Mapping[str, InputValue] | None, t_left: np.ndarray) -> np.ndarray:
+    """External inputs of the samples whose intervals start at the times ``t_left`` (s), shape (nu, n): each
+    input's constant, or its function of time evaluated there; the others their port default.
 
     Raises
     ------
@@ -178,10 +174,9 @@ def input_block(system: System, inputs: Mapping[str, InputValue] | None, k0: int
         For an unknown input (the valid ones are listed), a value of the wrong
         shape, or NaN/infinite values (naming the input and the first time).
     """
-    n = k1 - k0
+    n = len(t_left)
     U = np.repeat(system.u_default[:, None], n, axis=1)
     index = {name: i for i, name in enumerate(system.u_names)}
-    t_left = np.maximum(np.arange(k0, k1) - 1, 0) / fs
     for name, value in (inputs or {}).items():
         if name not in index:
             raise unknown_name("input", name, index)
@@ -197,32 +192,22 @@ def input_block(system: System, inputs: Mapping[str, InputValue] | None, k0: int
     return U
 
 
-def input_matrix(system: System, inputs: Mapping[str, InputValue] | None, t_grid: np.ndarray) -> np.ndarray:
-    """External inputs on the time grid ``t_grid`` (s), shape (nu, n); column k holds on (t_{k−1}, t_k]
-    (see :func:`input_block`).
+def input_block(system: System, inputs: Mapping[str, InputValue] | None, k0: int, k1: int, fs: float) -> np.ndarray:
+    """External inputs at output samples k0 … k1−1 of the grid k / fs, shape (nu, k1 − k0) (:func:`inputs_at`).
 
-    Raises
-    ------
-    InputError
-        For an unknown input (the valid ones are listed) or NaN/infinite values.
+    Column k holds on (t_{k−1}, t_k] and takes its value at the left end
+    t_{k−1} (t_0 for k = 0). A function of time is evaluated on the block's
+    left ends only, so it must be pointwise (vectorised, each value depending
+    on its own time).
     """
-    U = np.repeat(system.u_default[:, None], len(t_grid), axis=1)
-    index = {name: i for i, name in enumerate(system.u_names)}
-    t_left = np.concatenate([[t_grid[0]], t_grid[:-1]])
-    for name, value in (inputs or {}).items():
-        if name not in index:
-            raise unknown_name("input", name, index)
-        v = value(t_left) if callable(value) else value
-        try:
-            v = np.broadcast_to(np.asarray(v, dtype=float), t_grid.shape)
-        except (TypeError, ValueError):
-            raise InputError(
-                name, f"expected a number or one value per output sample ({t_grid.size}), got {value!r}"
-            ) from None
-        if not np.all(np.isfinite(v)):
-            raise InputError(name, "input holds NaN or infinite values")
-        U[index[name]] = v
-    return U
+    return inputs_at(system, inputs, np.maximum(np.arange(k0, k1) - 1, 0) / fs)
+
+
+def input_matrix(system: System, inputs: Mapping[str, InputValue] | None, t_grid: np.ndarray) -> np.ndarray:
+    """External inputs on the time grid ``t_grid`` (s), shape (nu, n); column k holds on (t_{k−1}, t_k] and
+    takes its value at t_{k−1} (:func:`inputs_at`)."""
+    t_grid = np.asarray(t_grid, dtype=float)
+    return inputs_at(system, inputs, np.concatenate([t_grid[:1], t_grid[:-1]]))
 
 
 def output_selection(system: System, channels: Iterable[str] | None) -> list[int]:

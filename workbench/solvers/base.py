@@ -254,6 +254,8 @@ class RunSetup:
     y_index: list[int]
     meta: dict = field(default_factory=dict)
     U: np.ndarray | None = None
+    last_block: tuple[int, int, np.ndarray] | None = field(default=None, repr=False)
+    """The inputs of the block asked for last (a backend and the recorder both ask for each block)."""
 
     @property
     def dt(self) -> float:
@@ -277,7 +279,9 @@ class RunSetup:
         """External inputs of output samples k0 … k1−1, (nu × (k1 − k0)); see :func:`input_block`."""
         if self.U is not None:
             return self.U[:, k0:k1]
-        return input_block(self.system, self.input_values, k0, k1, self.fs)
+        if self.last_block is None or self.last_block[:2] != (k0, k1):
+            self.last_block = (k0, k1, input_block(self.system, self.input_values, k0, k1, self.fs))
+        return self.last_block[2]
 
     def first_input(self) -> np.ndarray:
         """Inputs acting right after t = 0 (those of the first interval)."""

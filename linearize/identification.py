@@ -60,7 +60,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from workbench.errors import InputError, WorkbenchError, reading, unknown_name
+from workbench.errors import InputError, WorkbenchError, unknown_name
 from workbench.solvers import CVODES, IDAS, AdaptiveOptions, input_matrix, integrator
 from workbench.system import System
 
@@ -195,7 +195,14 @@ def load_record(
 
         t, x, record_unit = read_mf4(p, channel)
     elif suffix == ".mat":
-        t, x, record_unit = _mat_record(p, channel, time_column)
+        from workbench.results import Results
+
+        if Results.is_own_mat(p):  # names and units restored
+            res = Results.from_mat(p)
+            t, x, record_unit = res.t, np.asarray(res[channel], dtype=float), res.units.get(channel, "")
+        else:  # a record from elsewhere: its time vector and the channel's variable, no units
+            res = Results.from_mat(p, time=time_column, channels=[channel])
+            t, x, record_unit = res.t, res[channel], ""
     else:
         t, x, record_unit = _csv_record(p, channel, time_column)
     if unit is not None:
@@ -250,42 +257,6 @@ def _csv_record(p: Path, channel: str, time_column: str) -> tuple[np.ndarray, np
     cell = raw[cols.index(channel)]
     unit = cell[cell.rindex("[") + 1 : -1].strip() if cell.endswith("]") and "[" in cell else ""
     return data[:, 0], data[:, 1], unit
-
-
-def _mat_record(p: Path, channel: str, time_column: str) -> tuple[np.ndarray, np.ndarray, str]:
-    """A channel of a MAT file: the workbench's own (channel names and units restored) or any other, whose
-    time vector is ``time_column`` and whose channel is a vector variable (dots in the name read as ``_``)."""
-    from scipy.io import loadmat
-
-    with reading(p, "MAT file"):
-        raw = loadmat(p, squeeze_me=True, struct_as_record=False, chars_as_strings=True)
-    variables = [k for k in raw if not k.startswith("__")]
-    names = raw.get("channel_names")
-    key, unit = None, ""
-    if names is not None and hasattr(names, "_fieldnames"):  # written by Results.to_mat
-        for k in names._fieldnames:
-            if str(getattr(names, k)) == channel:
-                key = k
-                units = raw.get("units")
-                u = getattr(units, k, "") if units is not None else ""
-                unit = "" if isinstance(u, np.ndarray) else str(u)
-    if key is None:
-        matlab = "".join(c if c.isalnum() or c == "_" else "_" for c in channel)
-        key = channel if channel in raw else matlab if matlab in raw else None
-    if key is None:
-        raise unknown_name("channel", channel, [v for v in variables if v != time_column])
-    if time_column not in raw:
-        raise InputError(
-            "time_column", f"no time variable '{time_column}' in '{p}'; variables are: {', '.join(variables)}"
-        )
-    try:
-        t = np.atleast_1d(np.asarray(raw[time_column], dtype=float))
-        x = np.atleast_1d(np.asarray(raw[key], dtype=float))
-    except (TypeError, ValueError):
-        raise InputError(channel, f"'{key}' or '{time_column}' in '{p}' is not a numeric vector") from None
-    if t.ndim != 1 or x.shape != t.shape:
-        raise InputError(channel, f"'{key}' has shape {x.shape}, the time vector '{time_column}' {t.shape}")
-    return t, x, unit
 
 
 # ------------------------------------------------------------------ fit

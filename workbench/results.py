@@ -314,7 +314,7 @@ class Results:
         units: dict[str, str] = {}
         names: dict[str, str] = {}
         for name, v in self.data.items():
-            key = _matlab_name(name)
+            key = matlab_name(name)
             if key in mdict:
                 raise InputError(name, f"MATLAB name '{key}' is used by another channel")
             mdict[key] = v
@@ -339,7 +339,8 @@ class Results:
     ) -> Results:
         """Read a MATLAB file: one written by :meth:`to_mat` (channel names, units and metadata restored), or,
         with ``time`` (the name of its time vector, s) and ``channels`` (variable names, or a mapping of
-        variable name to unit), a MAT-file record from elsewhere.
+        variable name to unit; a dotted name is also looked up as :func:`matlab_name` writes it), a
+        MAT-file record from elsewhere.
 
         Raises
         ------
@@ -369,6 +370,17 @@ class Results:
             meta = json.loads(str(raw["meta_json"]))
         return cls(t, data, unit_of, meta)
 
+    @staticmethod
+    def is_own_mat(path: str | Path) -> bool:
+        """Whether a MAT file was written by :meth:`to_mat` (it holds ``channel_names``); only its header is read."""
+        from scipy.io import whosmat
+
+        path = Path(path)
+        if not path.is_file():
+            raise InputError(str(path), "no such file")
+        with reading(path, "MAT file"):
+            return any(name == "channel_names" for name, *_ in whosmat(path))
+
     @classmethod
     def _foreign_mat(cls, path: Path, time: str | None, channels) -> Results:
         from scipy.io import loadmat
@@ -388,10 +400,11 @@ class Results:
         units = dict(channels) if isinstance(channels, Mapping) else {c: "" for c in channels}
         data = {}
         for name in units:
-            if name not in raw:
+            key = name if name in raw else matlab_name(name)  # a dotted name may be stored as MATLAB writes it
+            if key not in raw:
                 raise unknown_name("channel variable", name, [v for v in variables if v != time])
             try:
-                v = np.atleast_1d(np.asarray(raw[name], dtype=float))
+                v = np.atleast_1d(np.asarray(raw[key], dtype=float))
             except (TypeError, ValueError):
                 raise InputError(name, f"is not a numeric vector in {path}") from None
             if v.shape != t.shape:
@@ -411,7 +424,8 @@ class Results:
         return path
 
 
-def _matlab_name(name: str) -> str:
+def matlab_name(name: str) -> str:
+    """The MATLAB variable name of a channel (:meth:`Results.to_mat`): dots and other signs become ``_``."""
     key = "".join(c if c.isalnum() or c == "_" else "_" for c in name)
     return key if key[:1].isalpha() else f"c_{key}"
 

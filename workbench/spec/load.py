@@ -26,7 +26,7 @@ import numpy as np
 from workbench.block import Block
 from workbench.errors import InputError, WorkbenchError
 from workbench.solvers import SOLVERS, BackendOptions, Sampled
-from workbench.solvers.base import output_grid
+from workbench.solvers.base import sample_count
 from workbench.spec.expressions import Expression, parse_expression
 from workbench.spec.locate import Locator, item_text
 from workbench.spec.quantities import Quantity, describe, dimension_text, name_of, parse_quantity, parse_unit
@@ -920,7 +920,7 @@ def grid_problems(run: RunSettings, t_end: float, fs: float) -> list[tuple[str, 
     """What is wrong with the output grid ``t_end``, ``fs`` for the run's solver: ``(key, message)`` pairs, keys
     ``t_end`` or ``fs`` (a sampled run needs fs a whole multiple of its rate and t_end whole control periods)."""
     try:
-        output_grid(t_end, fs)
+        sample_count(t_end, fs)  # checks the grid without building it (a streamed run never holds it)
     except InputError as err:
         return [(err.field if err.field in ("t_end", "fs") else "fs", err.message)]
     if run.sampled is None or "rate" not in run.sampled:

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import fnmatch
 import math
+import mmap
 import time
 import warnings
 from collections.abc import Mapping
@@ -144,12 +145,35 @@ class Recording:
             )
 
 
+SMALL_PAGES_FROM_BYTES = 4 * 2**20
+"""Result arrays from this size on are mapped with small pages (:func:`result_array`)."""
+
+
+def result_array(n: int, ny: int) -> np.ndarray:
+    """An uninitialised (n × ny) float64 array, column-major, for a run's record.
+
+    From :data:`SMALL_PAGES_FROM_BYTES` on, where the platform allows it, the memory is an
+    anonymous private mapping advised ``MADV_NOHUGEPAGE``. numpy advises its large arrays
+    ``MADV_HUGEPAGE``; where the kernel has to compact memory to find huge pages (Linux's
+    default ``defrag=madvise``), the first touch of a fresh record then stalls: 1.2-1.5 s for the
+    7 s start-up's 0.5 GB record against 0.2 s with small pages, measured on the 2-core machine
+    (docs/performance.md). Small pages cost the same every time; huge ones, when free, saved at
+    most 0.08 s there.
+    """
+    nbytes = n * ny * 8
+    if nbytes < SMALL_PAGES_FROM_BYTES or not hasattr(mmap, "MADV_NOHUGEPAGE"):
+        return np.empty((n, ny), order="F")
+    mapped = mmap.mmap(-1, nbytes, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
+    mapped.madvise(mmap.MADV_NOHUGEPAGE)
+    return np.frombuffer(mapped, dtype=np.float64).reshape((n, ny), order="F")
+
+
 class MemorySink:
     """All rows in one preallocated array (time × channel, column-major: each channel contiguous, so the
     result's channels are views of it, not copies), the inputs beside it."""
 
     def __init__(self, n_out: int, ny: int):
-        self.Y = np.empty((n_out, ny), order="F")
+        self.Y = result_array(n_out, ny)
 
     def buffer(self, k: int, m: int) -> np.ndarray:
         return self.Y[k : k + m]

@@ -440,3 +440,29 @@ def test_own_load_elastic_energy_is_the_integral_of_the_spring_force():
         v, dv = (float(o) for o in f(phi, di))
         assert v == pytest.approx(ref, rel=1e-8)
         assert dv == pytest.approx(float(table.own_load_force(phi, di)), rel=1e-10)
+
+
+def test_own_load_force_solves_its_law_and_matches_the_numpy_reference():
+    """The CasADi own-load force (segment chosen first, one division) solves F = c(φ, F) δ with c the
+    table's bilinear interpolation (an independent evaluation: ``evaluate``), below, on and beyond the
+    load axis, at wrapped and negative phases, and equals the numpy reference (every segment solved)."""
+    sp, _ = planetary_pairs(30, 30, 90, 1.5e-3, math.radians(20.0), math.radians(15.0), 20e-3)
+    table = generate_mesh_stiffness(sp, (0.0, 20.0, 50.0, 100.0, 200.0, 400.0, 800.0, 1500.0), n_angle=32)
+    a, x = ca.MX.sym("phi"), ca.MX.sym("d")
+    force, secant, clamp = table.casadi_own_load_secant(a, x)
+    f = ca.Function("own_load", [a, x], [force, secant, clamp])
+    rng = np.random.default_rng(3)
+    phis = np.concatenate([rng.uniform(-50.0, 50.0, 12), [0.0, table.period, -table.period, 1e4 + 0.3]])
+    for phi in phis:
+        # deflections from zero through every load point (their kinks) to beyond the axis
+        kinks = np.array([F / float(table.evaluate(phi, F)) for F in table.load])
+        d = np.concatenate([[0.0, 1e-9], kinks, kinks * (1 + 1e-9), 0.5 * (kinks[1:] + kinks[:-1]), [2 * kinks[-1]]])
+        for di in d:
+            F, sec, cl = (float(o) for o in f(phi, di))
+            F_ref = float(table.own_load_force(phi, di))
+            assert F == pytest.approx(F_ref, rel=1e-12, abs=1e-9)
+            on_axis = min(max(F, table.load[0]), table.load[-1])
+            assert F == pytest.approx(float(table.evaluate(phi, on_axis)) * di, rel=1e-9, abs=1e-9)
+            assert cl == pytest.approx(max(F - table.load[-1], 0.0), abs=1e-9)
+            if di > 0:
+                assert sec == pytest.approx(F / di, rel=1e-12)

@@ -36,7 +36,7 @@ import numpy as np
 from workbench.checks import is_real
 from workbench.components.gear_geometry import GearGeometry
 from workbench.errors import InputError, check_magic, reading
-from workbench.maps.axes import check_axis, check_values, lookup_modes
+from workbench.maps.axes import check_axis, check_values, lookup_modes, periodic_key
 from workbench.units import DEG_TO_RAD, RAD_TO_DEG
 
 N_PER_MM_UM = 1.0e9
@@ -439,8 +439,8 @@ class MeshStiffnessTable:
         Parameters
         ----------
         phi, load : casadi.MX (scalar) or float
-            Mesh phase [rad] (any value, wrapped into ``[0, 2 pi)`` with
-            ``fmod(fmod(phi, 2 pi) + 2 pi, 2 pi)``, correct for negative
+            Mesh phase [rad] (any value, wrapped into one period with
+            :func:`~workbench.maps.axes.periodic_key`, correct for negative
             angles) and load [N] (clamped to the grid with ``fmin``/``fmax``).
 
         Returns
@@ -454,7 +454,7 @@ class MeshStiffnessTable:
         import casadi as ca
 
         p = self.period
-        phi_w = ca.fmod(ca.fmod(phi, p) + p, p)
+        phi_w = periodic_key(phi, p)
         load_c = ca.fmin(ca.fmax(load, float(self.load[0])), float(self.load[-1]))
         c = self._casadi_interpolant()(ca.vertcat(phi_w, load_c))
         clamp_low = ca.fmax(float(self.load[0]) - load, 0.0)
@@ -511,7 +511,7 @@ class MeshStiffnessTable:
         phi_w, d = np.broadcast_arrays(self.wrap(phi), np.asarray(compression, dtype=float))
         ang, val = self._closed()
         rows = np.stack([np.interp(phi_w, ang, val[:, i]) for i in range(self.load.size)], axis=-1)
-        return self._solve_own_load(rows, d, np)[0]
+        return self._solve_own_load(rows, d)[0]
 
     def casadi_own_load(self, phi, compression):
         """CasADi form of :meth:`own_load_force`: (F, clamp) with the clamp distance in N.
@@ -533,27 +533,53 @@ class MeshStiffnessTable:
         import casadi as ca
 
         p = self.period
-        rows = self._column_interpolant()(ca.fmod(ca.fmod(phi, p) + p, p))
+        rows = self._column_interpolant()(periodic_key(phi, p))
         rows = [rows[i] for i in range(self.load.size)]
-        force, clamp = self._solve_own_load(rows, compression, ca)
+        force, clamp = self._solve_own_load_selected(rows, compression)
         secant = ca.if_else(compression > 0, force / ca.fmax(compression, 1e-300), rows[0])
         return force, secant, clamp
 
-    def _solve_own_load(self, rows, d, lib):
-        """Shared piecewise solution; ``rows`` is c at each load grid point (list or last axis)."""
+    def _solve_own_load_selected(self, rows, d):
+        """The CasADi form of :meth:`_solve_own_load` with one division instead of 2n − 1.
+
+        The segment is chosen first, then solved: on load segment i the force is
+        ``a_i d / (1 − b_i d)`` with ``b_i`` the slope dc/dF and ``a_i = c_i − b_i F_i``
+        (below the axis a = c_0, above it a = c_last, b = 0: the clamped stiffness).
+        Segment i holds from the deflection ``F_i / c_i`` on, tested as ``d c_i >= F_i``
+        (c_i > 0). Both branches of a CasADi ``if_else`` are evaluated, so selecting the
+        solved force of each segment (the numpy reference) costs a division per segment and
+        per load point; selecting its two coefficients costs none (docs/performance.md).
+        """
+        import casadi as ca
+
         F = self.load
         n = F.size
-        c = [rows[..., i] for i in range(n)] if lib is np else rows
-        where = np.where if lib is np else (lambda m, a, b: lib.if_else(m, a, b))
+        c = rows
+        a, b = c[0], 0.0 * d  # below the axis: the first load point's stiffness (clamped)
+        for i in range(n - 1):
+            s_i = (c[i + 1] - c[i]) / (F[i + 1] - F[i])
+            on = d * c[i] >= F[i]
+            a, b = ca.if_else(on, c[i] - s_i * F[i], a), ca.if_else(on, s_i, b)
+        on = d * c[n - 1] >= F[n - 1]  # above the axis: clamped
+        a, b = ca.if_else(on, c[n - 1], a), ca.if_else(on, 0.0, b)
+        force = a * d / (1.0 - b * d)
+        clamp = ca.fmax(F[0] - force, 0.0) * (d > 0) + ca.fmax(force - F[-1], 0.0)
+        return force, clamp
+
+    def _solve_own_load(self, rows, d):
+        """numpy piecewise solution (the reference of :meth:`_solve_own_load_selected`): every
+        segment's force, the last segment reached kept; ``rows`` is c at each load grid point (last axis)."""
+        F = self.load
+        n = F.size
+        c = [rows[..., i] for i in range(n)]
         defl = [F[i] / c[i] for i in range(n)]  # deflection at which the force reaches load[i]
         force = c[0] * d  # below the axis: stiffness of the first load point (clamped)
         for i in range(n - 1):
             s_i = (c[i + 1] - c[i]) / (F[i + 1] - F[i])
             seg = (c[i] - s_i * F[i]) * d / (1.0 - s_i * d)
-            force = where(d >= defl[i], seg, force)
-        force = where(d >= defl[n - 1], c[n - 1] * d, force)  # above the axis: clamped
-        fmax = np.maximum if lib is np else lib.fmax
-        clamp = fmax(F[0] - force, 0.0) * (d > 0) + fmax(force - F[-1], 0.0)
+            force = np.where(d >= defl[i], seg, force)
+        force = np.where(d >= defl[n - 1], c[n - 1] * d, force)  # above the axis: clamped
+        clamp = np.maximum(F[0] - force, 0.0) * (d > 0) + np.maximum(force - F[-1], 0.0)
         return force, clamp
 
     def own_load_energy(self, phi, compression):
@@ -570,7 +596,7 @@ class MeshStiffnessTable:
         import casadi as ca
 
         p = self.period
-        rows = self._column_interpolant()(ca.fmod(ca.fmod(phi, p) + p, p))
+        rows = self._column_interpolant()(periodic_key(phi, p))
         return self._own_load_energy([rows[i] for i in range(self.load.size)], compression, ca)
 
     def _own_load_energy(self, rows, d, lib):

@@ -31,7 +31,7 @@ import numpy as np
 from workbench.codegen import CompiledFunction
 from workbench.errors import InputError
 from workbench.solvers.base import BackendOptions, RunSetup, positive, whole
-from workbench.solvers.fixed_step import RK4, ode_functions, rk4_steps
+from workbench.solvers.fixed_step import RK4, expanded, ode_functions, rk4_steps
 from workbench.solvers.recording import Recorder, RunFailure
 from workbench.solvers.sundials import CVODES, IDAS, AdaptiveOptions, integrator
 from workbench.system import System
@@ -207,6 +207,19 @@ def sampled_functions(system: System, lay: SampledLayout, y_index=None) -> list[
     return ode_functions(system, y_index, lay.iy_cmd)
 
 
+def plant_rhs(system: System, lay: SampledLayout) -> ca.Function:
+    """``rhs(t, x, p, u)`` (scaled, z eliminated) with the digital states' rows zero, expanded.
+
+    Between samples the controller's states are frozen (their rows masked), so the plant's RK4
+    stages need not compute their derivatives: the zero rows drop those operations (in the
+    start-up the current references' table look-ups and the controllers' algebra, 1,811 → 1,645
+    operations) from the four stages of every step. The controller's own step at the sample
+    uses the full right-hand side."""
+    dae = system.ode_dae
+    t, x, p, u = system.t, system.x, system.p, system.u
+    return expanded(ca.Function("rhs_plant", [t, x, p, u], [dae["ode"] * ca.DM(lay.mask)]))
+
+
 def period_function(
     system: System, lay: SampledLayout, Ts: float, m: int, substeps: int, delay: int, y_index: list[int] | None = None
 ) -> ca.Function:
@@ -218,6 +231,7 @@ def period_function(
     t_k + (1..m) T_s / m.
     """
     f, y, commands = sampled_functions(system, lay, y_index)
+    f_plant = plant_rhs(system, lay)
     nx, nh, ne, npar = len(system.x_names), len(lay.holds), len(lay.iu_ext), len(system.p_names)
     X, Pend, Tk, P = ca.MX.sym("x", nx), ca.MX.sym("pending", nh), ca.MX.sym("t_k"), ca.MX.sym("p", npar)
     Uext = ca.MX.sym("U_ext", external_rows(ne), m)
@@ -234,12 +248,16 @@ def period_function(
     # Where nothing changes between an output instant and the next step (no external inputs, inside a
     # period), the outputs and the next step's first stage k1 = f(t, x) are one CSE'd function, and at
     # the period's start (delay 1) the controller's f(t_k, x, u0) is the first step's k1.
-    fuse = ne == 0 and delay == 1 and f.is_a("SXFunction") and y.is_a("SXFunction")
-    fy = ca.Function("f_and_y", f.sx_in(), [*f.call(f.sx_in()), *y.call(f.sx_in())], {"cse": True}) if fuse else None
-    k1 = f0 if fuse else None
+    fuse = ne == 0 and delay == 1 and f_plant.is_a("SXFunction") and y.is_a("SXFunction")
+    fy = (
+        ca.Function("f_and_y", f_plant.sx_in(), [*f_plant.call(f_plant.sx_in()), *y.call(f_plant.sx_in())], {"cse": True})
+        if fuse
+        else None
+    )
+    k1 = mask * f0 if fuse else None
     for j in range(m):
         uj = lay.u_full(Uext[:, j] if ne else [], held)
-        xk = rk4_steps(f, Tk + j * dt, xk, P, uj, h, substeps, mask, k1=k1)
+        xk = rk4_steps(f_plant, Tk + j * dt, xk, P, uj, h, substeps, k1=k1)
         if j == m - 1:
             xk = mask * xk + (1 - mask) * x_step  # the controller's states take their step at the period's end
             ys.append(y(Tk + (j + 1) * dt, xk, P, uj))

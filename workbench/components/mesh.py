@@ -333,8 +333,12 @@ class GearMesh(Block):
         dir1 = -1.0 if self.internal else 1.0
         phi = dir1 * self.z_1 * (wheel.angle - carrier.angle) + p["phase"]
         phi_rate = dir1 * self.z_1 * w1
-        s_te = p["te1"] * ca.sin(phi) + p["te2"] * ca.sin(2 * phi)
-        s_te_rate = (p["te1"] * ca.cos(phi) + 2 * p["te2"] * ca.cos(2 * phi)) * phi_rate
+        # one sine and cosine (the compiler merges them into one sincos call), the second harmonic by the
+        # double-angle identities: four library calls fewer per mesh and right-hand side (docs/performance.md)
+        sin1, cos1 = ca.sin(phi), ca.cos(phi)
+        sin2, cos2 = 2 * (sin1 * cos1), cos1 * cos1 - sin1 * sin1
+        s_te = p["te2"] * sin2 + p["te1"] * sin1  # in this order sin and cos are evaluated next to each other
+        s_te_rate = (p["te1"] * cos1 + 2 * p["te2"] * cos2) * phi_rate
         delta = s.x["deflection"] + p["offset"] + s_te
         delta_rate = d_kin_rate + s_te_rate
 

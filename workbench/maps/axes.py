@@ -78,6 +78,19 @@ def check_values(name: str, values, shape: tuple[int, ...]) -> np.ndarray:
     return v
 
 
+def periodic_key(x, period: float):
+    """``x`` wrapped into one period for a periodic table's look-up (CasADi): ``x − period·floor(x / period)``.
+
+    One inlined floor instead of the two exact ``fmod`` calls of ``fmod(fmod(x, P) + P, P)``, whose
+    cost in glibc grows with |x| / P (a mesh phase passes 1e5 rad within seconds of a run; the
+    calls were 4.5 % of the start-up's compiled time, docs/performance.md). The result may lie a
+    rounding error (≈ 1e-16 |x|) outside [0, period); a linear interpolant clamps its index, so the
+    first or last segment is then extended by that much. Not for a B-spline, which is zero outside
+    its knots (the PMSM map keeps the exact ``fmod``), nor for reported angles.
+    """
+    return x - period * ca.floor(x / period)
+
+
 def lookup_modes(*axes) -> list[str]:
     """CasADi interpolant ``lookup_mode`` per axis: ``"exact"`` (O(1) floored division) for
     uniform axes, ``"binary"`` search otherwise. CasADi's default for short axes is a

@@ -110,6 +110,7 @@ from workbench.block import Block, Elastic, Equations, Flange, Parameter, Port, 
 from workbench.checks import is_positive
 from workbench.components.gear_geometry import GearGeometry
 from workbench.errors import InputError
+from workbench.maps.axes import periodic_key
 from workbench.maps.mesh_stiffness import MeshStiffnessTable
 
 
@@ -364,7 +365,7 @@ class GearMesh(Block):
             "stiffness": c,
             "load": load,
             "damping": k,
-            "mesh_phase": ca.fmod(ca.fmod(phi, 2 * math.pi) + 2 * math.pi, 2 * math.pi),
+            "mesh_phase": periodic_key(phi, 2 * math.pi),
             "deflection_eff": delta,
             "contact": ca.if_else(drive, 1.0, ca.if_else(back, -1.0, 0.0)),
             "F_t": F_t,

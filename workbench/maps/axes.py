@@ -79,16 +79,18 @@ def check_values(name: str, values, shape: tuple[int, ...]) -> np.ndarray:
 
 
 def periodic_key(x, period: float):
-    """``x`` wrapped into one period for a periodic table's look-up (CasADi): ``x − period·floor(x / period)``.
+    """``x`` wrapped into ``[0, period)`` (CasADi), for a periodic table's look-up or a reported angle.
 
-    One inlined floor instead of the two exact ``fmod`` calls of ``fmod(fmod(x, P) + P, P)``, whose
-    cost in glibc grows with |x| / P (a mesh phase passes 1e5 rad within seconds of a run; the
-    calls were 4.5 % of the start-up's compiled time, docs/performance.md). The result may lie a
-    rounding error (≈ 1e-16 |x|) outside [0, period); a linear interpolant clamps its index, so the
-    first or last segment is then extended by that much. Not for a B-spline, which is zero outside
-    its knots (the PMSM map keeps the exact ``fmod``), nor for reported angles.
+    ``x − period·floor(x / period)``, moved by one period where rounding left it a hair outside
+    (two selects): one inlined floor instead of the two exact ``fmod`` calls of
+    ``fmod(fmod(x, P) + P, P)``, whose cost in glibc grows with |x| / P (a mesh phase passes 1e5 rad
+    within seconds of a run; the calls were 4.5 % of the start-up's compiled time,
+    docs/performance.md). It differs from the exact remainder by a rounding error of x itself
+    (≈ 1e-16 |x|).
     """
-    return x - period * ca.floor(x / period)
+    r = x - period * ca.floor(x / period)
+    r = ca.if_else(r < 0, r + period, r)
+    return ca.if_else(r >= period, r - period, r)
 
 
 def lookup_modes(*axes) -> list[str]:

@@ -51,8 +51,8 @@ currents, *periodic* along theta, coefficients fitted by scipy -- identical to
 ``casadi.interpolant(..., "bspline")`` but built in milliseconds instead of minutes)
 or with ``casadi.interpolant(..., "linear")``. A B-spline is zero outside its knots,
 so the currents are always clamped to the grid (``fmin``/``fmax``) and theta is
-wrapped into ``[theta[0], theta[0] + period)`` with an ``fmod`` that handles negative
-angles. The clamp distances ``clamp_id = i_d - clamp(i_d)`` and ``clamp_iq`` [A]
+wrapped into ``[theta[0], theta[0] + period)`` (:func:`~workbench.maps.axes.periodic_key`, correct for
+negative angles). The clamp distances ``clamp_id = i_d - clamp(i_d)`` and ``clamp_iq`` [A]
 (signed; zero inside the grid) are returned so that a caller can count clamping.
 :meth:`PmsmMaps.evaluate` is the numpy/scipy reference of the same interpolation.
 
@@ -68,7 +68,7 @@ import numpy as np
 from scipy.interpolate import NdBSpline, RegularGridInterpolator, make_interp_spline
 
 from workbench.errors import InputError
-from workbench.maps.axes import check_axis, check_values, lookup_modes
+from workbench.maps.axes import check_axis, check_values, lookup_modes, periodic_key
 
 TABLE_NAMES = ("psi_d", "psi_q", "T")
 """Names of the tabulated quantities (Wb, Wb, N m)."""
@@ -323,8 +323,7 @@ class PmsmMaps:
         clamp_id = i_d - ca.fmin(ca.fmax(i_d, d_lo), d_hi)
         clamp_iq = i_q - ca.fmin(ca.fmax(i_q, q_lo), q_hi)
         P = self.period
-        r = ca.fmod(theta - self.theta0, P)
-        th_w = self.theta0 + ca.fmod(r + P, P)
+        th_w = self.theta0 + periodic_key(theta - self.theta0, P)
         x = ca.vertcat(id_c, iq_c, th_w)
         m = len(OUTPUT_NAMES)
         if method == "bspline":

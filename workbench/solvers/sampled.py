@@ -58,14 +58,16 @@ class Sampled(BackendOptions):
         period by period, so the inner option set's ``chunk`` does not apply
         and must stay at its default.
     periods_per_call : int
-        Control periods per compiled call (``inner=RK4``).
+        Control periods per compiled call (``inner=RK4``). Each call's states and outputs pass
+        through the nested accumulation's buffers; 400 periods of the start-up (2.2 MB) stay in
+        the cache where 1,600 (8.8 MB) did not: 10 % less time (docs/performance.md).
     """
 
     name = "sampled"
     rate: float = 0.0
     delay: int = 1
     inner: RK4 | CVODES | IDAS = field(default_factory=RK4)
-    periods_per_call: int = 1600
+    periods_per_call: int = 400
 
     def __post_init__(self):
         positive("rate", self.rate)

@@ -29,7 +29,9 @@ view):
 * **Resuming.** A point whose ``summary.json`` says ``ok`` with the same hash (problem or spec
   file contents, cases, t_end, fs, parameter values: :func:`point_hash`) is not run again.
 * **Outputs of the sweep.** ``summary.json`` (strict JSON) and ``metrics.nc`` (an xarray
-  Dataset, engine h5netcdf) are staged and replaced whole at the end
+  Dataset in netCDF3 64-bit offset format, written by scipy: one variable per metric, and the
+  start-up's summary has some 600, which h5netcdf took 2.3 s to write and as long to read,
+  scipy 0.1 s) are staged and replaced whole at the end
   (:class:`~workbench.output_folder.OutputFolder`).
 
 This module is engine code: it imports neither ``problems`` nor ``linearize``; problems are
@@ -889,10 +891,11 @@ def run_sweep(plan: SweepPlan, engine: Engine, *, progress: bool = True) -> dict
             final,
             plan.mode,
             keys,
-            {"problem": plan.problem.ref, "cases": list(plan.cases), "mode": plan.mode},
+            # not "mode": scipy's netCDF writer keeps global attributes as its own attributes (its file mode)
+            {"problem": plan.problem.ref, "cases": list(plan.cases), "sweep_mode": plan.mode},
         )
         with interrupts.deferred_signals():
-            ds.to_netcdf(folder.staging / "metrics.nc", engine="h5netcdf")
+            ds.to_netcdf(str(folder.staging / "metrics.nc"), engine="scipy", format="NETCDF3_64BIT")
             (folder.staging / "summary.json").write_text(strict_json(summary))
             summary["written"] = [str(p) for p in folder.commit()]
     return summary

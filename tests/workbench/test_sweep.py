@@ -127,7 +127,7 @@ def test_failed_point_is_recorded_and_a_resumed_sweep_reruns_only_it(spec, tmp_p
     origins = [o for p in s["points"] for o in p["compiled"]["two"]]
     assert origins.count("built") == 1, origins
     # metrics.nc over the grid: the failed point NaN
-    ds = xr.open_dataset(out / "metrics.nc", engine="h5netcdf")
+    ds = xr.open_dataset(out / "metrics.nc")
     assert list(ds[key].dims) == ["shaft.c"]
     assert ds[key].values[0] == pytest.approx(ok["metrics"][key]) and np.isnan(ds[key].values[1])
     assert list(ds["ok"].values) == [1.0, 0.0]
@@ -166,7 +166,7 @@ def test_grid_and_zip_and_globs_over_kinds(spec, tmp_path, engine):
     assert [t.point for t in plan.tasks][1] == {"shaft.c": 400.0, "inertia.*.J": 0.5}  # first axis slowest
     assert plan.tasks[1].params["two"] == {"shaft.c": 400.0, "motor.J": 0.5, "load.J": 0.5}
     run_sweep(plan, engine, progress=False)
-    ds = xr.open_dataset(tmp_path / "g" / "metrics.nc", engine="h5netcdf")
+    ds = xr.open_dataset(tmp_path / "g" / "metrics.nc")
     assert ds[f"two.{PEAK}"].dims == ("shaft.c", "inertia.*.J") and ds[f"two.{PEAK}"].shape == (2, 2)
     # equal inertias share the step torque equally: peak T/2 (1 + 1) = T, whatever c
     assert np.allclose(ds[f"two.{PEAK}"].values[:, 1], TORQUE, rtol=5e-3)
@@ -177,7 +177,7 @@ def test_grid_and_zip_and_globs_over_kinds(spec, tmp_path, engine):
         {"shaft.c": 400.0, "shaft.d": 0.0},
         {"shaft.c": 600.0, "shaft.d": 1.0},
     ]
-    ds = xr.open_dataset(tmp_path / "z" / "metrics.nc", engine="h5netcdf")
+    ds = xr.open_dataset(tmp_path / "z" / "metrics.nc")
     assert ds[f"two.{PEAK}"].dims == ("point",) and list(ds["shaft.d"].values) == [0.0, 1.0]
     assert len(s["metrics"]) > 5  # default: every number of the summary
     ds.close()

@@ -437,7 +437,15 @@ def add_fmu_parser(sub) -> None:
     f.set_defaults(func=cmd_fmu)
 
 
-def build_parser() -> argparse.ArgumentParser:
+BUILT_IN_COMMANDS = frozenset({"list", "run", "sweep", "fmu", "check"})
+"""Commands this module defines; the others come from the ``workbench.commands`` entry points."""
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The command line's parser. With ``command`` a built-in one, no entry-point command is loaded, and
+    with an entry point's name only that one: their modules import the linearisation and the problems'
+    reports (about 2 s, which a sweep or a run paid for nothing); otherwise (help, an unknown command)
+    all of them, so that help and errors list every command."""
     ap = argparse.ArgumentParser(
         prog="workbench", description="Transient simulation and NVH analysis of electric drivetrains."
     )
@@ -500,13 +508,26 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=cmd_check)
     # further commands (eigen, tune, ...) register under the entry-point group
     # "workbench.commands": a function register(subparsers) that adds its parser
-    for ep in sorted(metadata.entry_points(group=COMMAND_GROUP), key=lambda e: e.name):
-        ep.load()(sub)
+    if command not in BUILT_IN_COMMANDS:
+        for ep in sorted(metadata.entry_points(group=COMMAND_GROUP), key=lambda e: e.name):
+            if command is None or ep.name == command or command not in entry_point_names():
+                ep.load()(sub)
     return ap
 
 
+def entry_point_names() -> set[str]:
+    """Names of the commands registered under the ``workbench.commands`` entry points."""
+    return {ep.name for ep in metadata.entry_points(group=COMMAND_GROUP)}
+
+
+def requested_command(argv: list[str]) -> str | None:
+    """The command word of ``argv`` (its first word not starting with ``-``), or None."""
+    return next((a for a in argv if not a.startswith("-")), None)
+
+
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser(requested_command(argv)).parse_args(argv)
     # SIGINT and SIGTERM ask a run to stop at its next chunk (workbench.interrupts); a second one stops at once
     with interrupts.soft_interrupts((signal.SIGINT, signal.SIGTERM)):
         try:

@@ -761,6 +761,7 @@ def run_sweep(plan: SweepPlan, engine: Engine, *, progress: bool = True) -> dict
     InputError
         ``--out`` not writable by a worker; ``--metric`` unknown (found at the first finished point).
     """
+    import dask
     from dask.distributed import wait
 
     from workbench import interrupts
@@ -895,7 +896,10 @@ def run_sweep(plan: SweepPlan, engine: Engine, *, progress: bool = True) -> dict
             {"problem": plan.problem.ref, "cases": list(plan.cases), "sweep_mode": plan.mode},
         )
         with interrupts.deferred_signals():
-            ds.to_netcdf(str(folder.staging / "metrics.nc"), engine="scipy", format="NETCDF3_64BIT")
+            # xarray takes a distributed lock (round trips to the scheduler) per variable while a Client is the
+            # default scheduler: 4.3 s for the start-up's ~600 metrics; the numbers are in memory, no lock is needed
+            with dask.config.set(scheduler="synchronous"):
+                ds.to_netcdf(str(folder.staging / "metrics.nc"), engine="scipy", format="NETCDF3_64BIT")
             (folder.staging / "summary.json").write_text(strict_json(summary))
             summary["written"] = [str(p) for p in folder.commit()]
     return summary

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import re
 import subprocess
 import tempfile
 import warnings
@@ -42,6 +43,58 @@ docs/performance.md)."""
 
 OPTIONAL_FLAGS = frozenset({"-fno-semantic-interposition"})
 """Flags dropped (once per compiler, tested on an empty file) where the compiler does not take them."""
+
+
+INTERPN_1D = re.compile(
+    r"casadi_interpn\(res\[0\], 1, (casadi_c\d+), (casadi_s\d+), (casadi_c\d+), arg\[0\], (casadi_s\d+), (\d+), iw, w\);"
+)
+"""A call of CasADi's generic n-D linear interpolation on a one-dimensional table (as CasADi generates it)."""
+
+INTERPN_1D_BODY = """
+static void casadi_interpn_1d(casadi_real* res, const casadi_real* grid, const casadi_int* offset,
+    const casadi_real* values, const casadi_real* x, const casadi_int* lookup_mode, casadi_int m) {
+  /* casadi_interpn for ndim = 1, the same operations in the same order: res = (0 + (1 - a) v_j) + a v_j+1 */
+  casadi_int i, j, ng;
+  casadi_real xi, a, c0, c1;
+  const casadi_real *v0, *v1;
+  xi = x ? x[0] : 0;
+  ng = offset[1] - offset[0];
+  grid += offset[0];
+  j = casadi_low(xi, grid, ng, lookup_mode[0]);
+  a = (xi - grid[j]) / (grid[j + 1] - grid[j]);
+  c0 = 1 - a;
+  c1 = a;
+  v0 = values + j * m;
+  v1 = v0 + m;
+  for (i = 0; i < m; ++i) res[i] = (0 + c0 * v0[i]) + c1 * v1[i];
+}
+"""
+
+
+SOURCE_STEPS = "specialise_source 1"
+"""What is done to the generated C before compiling (part of the cache key: a change rebuilds)."""
+
+
+def specialise_source(source: str) -> str:
+    """Generated C with CasADi's generic interpolation replaced where the table is one-dimensional.
+
+    ``casadi_interpn`` serves any dimension and number of outputs: per call it clears the result,
+    walks the 2^n corners with index arithmetic and flips a corner counter. For a 1-D table (the
+    mesh-stiffness rows: 13 outputs over the phase, six calls per right-hand side of the start-up)
+    that bookkeeping was most of its cost (13 % of the compiled time, docs/performance.md).
+    ``casadi_interpn_1d`` does the same operations on the same numbers in the same order, so the
+    results are unchanged (tests/workbench/test_codegen.py compares both against CasADi's
+    virtual machine). Other calls, and sources without them, are returned unchanged.
+    """
+    if not INTERPN_1D.search(source):
+        return source
+    start = source.find("void casadi_interpn(")
+    end = source.find("\n}\n", start)
+    if start < 0 or end < 0:
+        return source
+    end += len("\n}\n")
+    source = source[:end] + INTERPN_1D_BODY + source[end:]
+    return INTERPN_1D.sub(r"casadi_interpn_1d(res[0], \1, \2, \3, arg[0], \4, \5);", source)
 
 
 class CompilerWarning(UserWarning):
@@ -110,7 +163,7 @@ class CompiledFunction:
     def _compile_and_load(self, compiler: str, flags) -> None:
         flags = usable_flags(compiler, tuple(flags))
         cache = CompileCache()
-        build_flags = " ".join(flags) + " | link -shared -lm"
+        build_flags = " ".join(flags) + " | link -shared -lm | " + SOURCE_STEPS
         key = cache_key(self.f.serialize(), build_flags, ca.CasadiMeta.version(), compiler_identity(compiler))
         stem = f"{self.name}_{key}"
 
@@ -122,6 +175,7 @@ class CompiledFunction:
                 self.f.generate(c_file.name, {"with_header": False})
             finally:
                 os.chdir(cwd)
+            c_file.write_text(specialise_source(c_file.read_text()))
             # Compile and link in two steps: linking with -ffast-math would add gcc's
             # crtfastmath.o, whose constructor sets flush-to-zero for the whole process
             # (subnormal numbers in numpy would become 0 once the library is loaded).

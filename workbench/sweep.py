@@ -687,6 +687,10 @@ def sigint_ignored() -> Iterator[None]:
         signal.signal(signal.SIGINT, previous)
 
 
+WORKER_PROFILER = "distributed.worker.profile.enabled"
+"""Dask setting of the workers' statistical profiler (off on the workers a sweep starts itself)."""
+
+
 class Engine:
     """A Dask client on a local cluster (``workers`` processes, one thread each) or on ``scheduler``."""
 
@@ -721,8 +725,13 @@ class Engine:
         else:
             import logging
 
+            import dask
+
             n = 2 if workers is None else workers
-            with sigint_ignored():  # the workers inherit it: Ctrl-C reaches the whole process group
+            # the workers inherit it: Ctrl-C reaches the whole process group; and without the statistical
+            # profiler, which samples the task thread's stack every 10 ms on the worker's event loop (the
+            # start-up's points took 5 % longer with it, docs/sweeps.md)
+            with sigint_ignored(), dask.config.set({WORKER_PROFILER: False}):
                 self.cluster = LocalCluster(
                     n_workers=n,
                     threads_per_worker=1,

@@ -33,7 +33,6 @@ import numpy as np
 from problems.kinelectric.drives import DriveSettings, drive_blocks
 from problems.kinelectric.metrics import carrier_oscillation, torque_ripple_pct
 from problems.kinelectric.parameters import KinelectricDrive, StartupScenario
-from problems.kinelectric.report import write_startup_report
 from problems.kinelectric.stiffness import check_keying, gear_pairs, key_gain, stiffness_tables
 from workbench.components.mechanics import Inertia, MotionTarget, TorqueActuator, TorqueRamp
 from workbench.components.planetary import DynamicPlanetaryGear, IdealPlanetaryGear, planet_names, stationary_ratio
@@ -455,6 +454,9 @@ class StartupProblem:
         return out
 
     def report(self, runs: dict[str, Results], summary: dict, out_dir: Path) -> list[Path]:
+        # imported here: the report's figures and spectra (matplotlib, 0.3 s) are not needed to run, nor by sweeps
+        from problems.kinelectric.report import write_startup_report
+
         return write_startup_report(self, runs, summary, out_dir)
 
 

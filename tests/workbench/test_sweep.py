@@ -301,3 +301,13 @@ def test_a_worker_refuses_a_spec_file_that_is_not_the_planned_one(spec):
     with pytest.raises(InputError, match="not the one the sweep was started with"):
         ref.load()
     assert ProblemRef.of(str(spec)).identity() != ref.identity()  # so its points' hashes differ: they rerun
+
+
+def test_the_workers_a_sweep_starts_run_without_the_statistical_profiler(engine):
+    """It samples the task thread's stack every 10 ms on each worker's event loop (docs/sweeps.md)."""
+    import dask
+
+    from workbench.sweep import WORKER_PROFILER
+
+    settings = engine.client.run(lambda: dask.config.get(WORKER_PROFILER))
+    assert len(settings) == 2 and not any(settings.values())

@@ -25,8 +25,11 @@ used channels in a bounded cache.
 from __future__ import annotations
 
 import json
-from collections import OrderedDict
+import os
+import zlib
+from collections import OrderedDict, deque
 from collections.abc import Iterator, Mapping, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -146,13 +149,21 @@ class ResultWriter:
             d.attrs["units"] = json.dumps([channels[c][1] for c in cols])
             d.attrs["first_index"], d.attrs["step"] = 0, q
             self.groups.append((np.array(cols), Decimator(q, len(cols)), d))
+        self.pool = ThreadPoolExecutor(COMPRESS_THREADS, "deflate") if compression == "gzip" else None
+        self.sinks: list[DeflateChunks | None] = [
+            DeflateChunks(d, chunk, self.pool) if self.pool is not None else None for _, _, d in self.groups
+        ]
         self.samples = 0
 
     def append(self, rows: np.ndarray) -> None:
         """Write the next output samples (rows × channels, in the channel order)."""
         rows = np.asarray(rows)
-        for cols, dec, d in self.groups:
-            append_rows(d, dec.push(rows[:, cols]))
+        for (cols, dec, d), sink in zip(self.groups, self.sinks):
+            block = dec.push(rows[:, cols])
+            if sink is None:
+                append_rows(d, block)
+            else:
+                sink.push(block)
         self.samples += len(rows)
 
     def close(self, meta: Mapping) -> None:
@@ -160,19 +171,98 @@ class ResultWriter:
         from workbench.results import json_default
 
         try:
-            for _, dec, d in self.groups:
-                append_rows(d, dec.finish())
+            for (_, dec, d), sink in zip(self.groups, self.sinks):
+                if sink is None:
+                    append_rows(d, dec.finish())
+                else:
+                    sink.push(dec.finish())
+                    sink.finish()
             self.g.attrs["samples"] = self.samples
             self.g.attrs["meta"] = json.dumps(dict(meta), default=json_default)
         finally:
+            self._stop_pool()
             self.file.close()
 
     def abandon(self) -> None:
         """Close the file without finishing (a run that raised past the recorder)."""
         try:
+            self._stop_pool()
             self.file.close()
         except Exception:  # pragma: no cover - closing after an HDF5 error
             pass
+
+    def _stop_pool(self) -> None:
+        if self.pool is not None:
+            self.pool.shutdown(wait=True, cancel_futures=True)
+            self.pool = None
+
+
+COMPRESS_THREADS = max(1, min(2, os.cpu_count() or 1))
+"""Threads that compress a streamed run's chunks while it runs (zlib releases the GIL, the compiled
+runs release it too)."""
+
+DEFLATE_LEVEL = COMPRESSION_OPTIONS["gzip"]["compression_opts"]
+
+
+def shuffle_deflate(column: np.ndarray) -> bytes:
+    """One chunk as HDF5's filter pipeline ``shuffle, deflate`` stores it: the elements' bytes regrouped by
+    byte position (byte 0 of every element, then byte 1, ...), then a zlib stream at :data:`DEFLATE_LEVEL`."""
+    b = np.ascontiguousarray(column).view(np.uint8).reshape(len(column), column.itemsize)
+    return zlib.compress(b.T.tobytes(), DEFLATE_LEVEL)
+
+
+class DeflateChunks:
+    """Rows appended to a gzip + shuffle dataset chunked (chunk × 1), compressed on background threads.
+
+    HDF5 compresses a chunk on the thread that writes it, one after another: 6 of the 8 s of the
+    start-up's dynamic run went there (docs/performance.md). Here every full chunk of every
+    column is shuffled and deflated by :func:`shuffle_deflate` on a thread pool while the run goes
+    on, and written in order as it comes back with ``write_direct_chunk`` (HDF5's ``H5Dwrite_chunk``):
+    the bytes HDF5's own filters would store, so every reader decodes them. At most
+    :data:`IN_FLIGHT` rows of chunks wait, so memory stays bounded. The last, partial chunk is
+    padded with zeros beyond the dataset's extent (never read).
+    """
+
+    IN_FLIGHT = 2
+
+    def __init__(self, d, chunk: int, pool: ThreadPoolExecutor):
+        self.d, self.chunk, self.pool = d, int(chunk), pool
+        self.dtype = d.dtype
+        self.pending = np.empty((0, d.shape[1]), dtype=self.dtype)
+        self.rows = 0  # rows handed to the pool (the dataset's extent)
+        self.queue: deque[tuple[int, list[Future]]] = deque()
+
+    def push(self, block: np.ndarray) -> None:
+        """Append rows; every full chunk row is submitted for compression."""
+        if not len(block):
+            return
+        self.pending = np.concatenate([self.pending, np.asarray(block, dtype=self.dtype)])
+        while len(self.pending) >= self.chunk:
+            self._submit(self.pending[: self.chunk], self.chunk)
+            self.pending = self.pending[self.chunk :]
+        self._drain(self.IN_FLIGHT)
+
+    def finish(self) -> None:
+        """Submit the partial last chunk (padded) and write everything."""
+        n = len(self.pending)
+        if n:
+            padded = np.zeros((self.chunk, self.pending.shape[1]), dtype=self.dtype)
+            padded[:n] = self.pending
+            self._submit(padded, n)
+            self.pending = self.pending[:0]
+        self._drain(0)
+
+    def _submit(self, rows: np.ndarray, valid: int) -> None:
+        columns = np.asfortranarray(rows)
+        self.queue.append((self.rows, [self.pool.submit(shuffle_deflate, columns[:, j]) for j in range(rows.shape[1])]))
+        self.rows += valid
+        self.d.resize((self.rows, self.d.shape[1]))
+
+    def _drain(self, keep: int) -> None:
+        while len(self.queue) > keep:
+            row0, futures = self.queue.popleft()
+            for j, f in enumerate(futures):
+                self.d.id.write_direct_chunk((row0, j), f.result())
 
 
 def append_rows(d, block: np.ndarray) -> None:

@@ -180,3 +180,32 @@ def test_a_run_refused_before_it_starts_leaves_the_file_it_would_replace(tmp_pat
     with pytest.raises(InputError, match="t_end"):
         simulate(sys_, float("nan"), 1000.0, solver="rk4", recording=Recording(path))
     np.testing.assert_array_equal(Results.load(path)["l.speed"], kept)
+
+
+@pytest.mark.parametrize("dtype", ["float64", "float32"])
+def test_chunks_compressed_in_the_background_are_what_hdf5_s_own_filters_decode(tmp_path, dtype):
+    """The writer's gzip chunks are shuffled and deflated on threads and written raw (DeflateChunks); HDF5's
+    own filter pipeline must read them back to the same numbers, for blocks that straddle chunks and a
+    partial last chunk, and a file written by h5py's own filters must hold the same values."""
+    from workbench.result_file import ResultWriter
+
+    rng = np.random.default_rng(7)
+    n, chunk = 5 * 1000 + 321, 1000
+    data = np.cumsum(rng.standard_normal((n, 3)), axis=0)
+    channels = [("a", "N"), ("b", "m"), ("c", "rad")]
+    w = ResultWriter(tmp_path / "bg.h5", None, channels, 100.0, dtype=dtype, chunk=chunk, compression="gzip")
+    assert all(s is not None for s in w.sinks)
+    for i0 in range(0, n, 777):  # blocks that do not line up with the chunks
+        w.append(data[i0 : i0 + 777])
+    w.close({})
+    with h5py.File(tmp_path / "bg.h5", "r") as f:
+        d = f["channels/step1"]
+        assert d.compression == "gzip" and d.shuffle and d.chunks == (chunk, 1)
+        back = d[...]
+    np.testing.assert_array_equal(back, data.astype(dtype))
+    with h5py.File(tmp_path / "plain.h5", "w") as f:  # h5py's own filters, for the stored sizes
+        f.create_dataset("x", data=data.astype(dtype), chunks=(chunk, 1), compression="gzip", compression_opts=1, shuffle=True)
+        plain = f["x"].id.get_storage_size()
+    with h5py.File(tmp_path / "bg.h5", "r") as f:
+        ours = f["channels/step1"].id.get_storage_size()
+    assert abs(ours - plain) <= 0.01 * plain  # the same compression (the padded last chunk costs a little)

@@ -20,6 +20,7 @@ All inputs and outputs must be dense; numbers are passed in column-major
 from __future__ import annotations
 
 import ctypes
+import hashlib
 import os
 import re
 import subprocess
@@ -71,7 +72,7 @@ static void casadi_interpn_1d(casadi_real* res, const casadi_real* grid, const c
 """
 
 
-SOURCE_STEPS = "specialise_source 1"
+SOURCE_STEPS = "specialise_source " + hashlib.sha256((INTERPN_1D.pattern + INTERPN_1D_BODY).encode()).hexdigest()[:16]
 """What is done to the generated C before compiling (part of the cache key: a change rebuilds)."""
 
 

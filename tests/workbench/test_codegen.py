@@ -1,0 +1,53 @@
+"""Compiled functions against CasADi's virtual machine, where the generated C is specialised (workbench.codegen)."""
+
+from __future__ import annotations
+
+import os
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from workbench.codegen import CompiledFunction, resolve_compiler, specialise_source
+
+pytestmark = pytest.mark.skipif(resolve_compiler() is None, reason="needs a C compiler")
+
+
+def table_function(lookup_mode: str, ndim: int) -> ca.Function:
+    """x (1 × n) -> the table's outputs at every x, through an interpolant of 13 outputs (ndim 1) or 3 (ndim 2)."""
+    rng = np.random.default_rng(11)
+    g1 = np.linspace(0.0, 2.0, 65) if lookup_mode == "exact" else np.sort(rng.uniform(0.0, 2.0, 40))
+    if ndim == 1:
+        m = 13
+        f = ca.interpolant("rows", "linear", [g1], rng.standard_normal(g1.size * m), {"lookup_mode": [lookup_mode]})
+    else:
+        m, g2 = 3, np.linspace(-1.0, 1.0, 7)
+        values = rng.standard_normal(g1.size * g2.size * m)
+        f = ca.interpolant("map2", "linear", [g1, g2], values, {"lookup_mode": [lookup_mode, "exact"]})
+    x = ca.MX.sym("x", ndim)
+    expr = ca.Function("at", [x], [f(x)]).expand()
+    return ca.Function("tables", [x], [expr(x)]).map(50)
+
+
+@pytest.mark.parametrize("lookup_mode", ["exact", "binary"])
+@pytest.mark.parametrize("ndim", [1, 2])
+def test_compiled_interpolation_equals_the_virtual_machine(lookup_mode, ndim, tmp_path):
+    """Inside, on the grid points, at both ends and beyond them (linear extrapolation of the end segments)."""
+    f = table_function(lookup_mode, ndim)
+    rng = np.random.default_rng(5)
+    x = np.vstack([np.concatenate([[0.0, 2.0, -0.3, 2.4, 1.0], rng.uniform(-0.2, 2.2, 45)])] * ndim)
+    if ndim == 2:
+        x[1] = rng.uniform(-1.2, 1.2, 50)
+    cwd = os.getcwd()
+    try:
+        os.chdir(tmp_path)
+        f.generate("tables.c", {"with_header": False})
+    finally:
+        os.chdir(cwd)
+    source = (tmp_path / "tables.c").read_text()
+    specialised = specialise_source(source)
+    assert ("casadi_interpn_1d(res[0]" in specialised) == (ndim == 1)  # only 1-D tables are specialised
+    compiled = CompiledFunction(f)
+    assert compiled.compiled
+    vm = np.asarray(f(x))
+    np.testing.assert_allclose(compiled(x)[0], vm, rtol=1e-14, atol=1e-14)

@@ -204,7 +204,9 @@ def test_chunks_compressed_in_the_background_are_what_hdf5_s_own_filters_decode(
         back = d[...]
     np.testing.assert_array_equal(back, data.astype(dtype))
     with h5py.File(tmp_path / "plain.h5", "w") as f:  # h5py's own filters, for the stored sizes
-        f.create_dataset("x", data=data.astype(dtype), chunks=(chunk, 1), compression="gzip", compression_opts=1, shuffle=True)
+        f.create_dataset(
+            "x", data=data.astype(dtype), chunks=(chunk, 1), compression="gzip", compression_opts=1, shuffle=True
+        )
         plain = f["x"].id.get_storage_size()
     with h5py.File(tmp_path / "bg.h5", "r") as f:
         ours = f["channels/step1"].id.get_storage_size()

@@ -252,7 +252,9 @@ def period_function(
     # the period's start (delay 1) the controller's f(t_k, x, u0) is the first step's k1.
     fuse = ne == 0 and delay == 1 and f_plant.is_a("SXFunction") and y.is_a("SXFunction")
     fy = (
-        ca.Function("f_and_y", f_plant.sx_in(), [*f_plant.call(f_plant.sx_in()), *y.call(f_plant.sx_in())], {"cse": True})
+        ca.Function(
+            "f_and_y", f_plant.sx_in(), [*f_plant.call(f_plant.sx_in()), *y.call(f_plant.sx_in())], {"cse": True}
+        )
         if fuse
         else None
     )

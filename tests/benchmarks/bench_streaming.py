@@ -4,7 +4,8 @@ Runs the dynamic-gear start-up with machines (sampled RK4 fast path) for ``--t-e
 ``--fs``, once with the result held in memory (the baseline) and once per storage setting
 (gzip, lzf, no compression, float32, all channels at 1 kHz), and prints per setting the wall
 time relative to the baseline, the file size and the peak of numpy's traced allocations
-(tracemalloc) during the run. Not a test: nothing is asserted.
+(tracemalloc) during the run (for the memory run plus its mapped record, which tracemalloc does
+not see). Not a test: nothing is asserted.
 
     python tests/benchmarks/bench_streaming.py [--t-end 1] [--fs 80000]
 """
@@ -50,9 +51,14 @@ def main():
         tracemalloc.stop()
         base = wall if base is None else base
         size = f"{path.stat().st_size / 2**20:8.1f} MiB" if rec is not None else " " * 12
+        # the in-memory record is a mapping of its own (workbench.solvers.recording.result_array), which
+        # tracemalloc does not see: its size is added
+        mapped = sum(res[c].nbytes for c in res.channels) if rec is None else 0
         print(
             f"  {label:20s} {wall:7.2f} s  ratio {wall / base:5.2f}  file {size}  "
-            f"peak traced {peak / 2**20:7.1f} MiB  ({len(res.channels)} channels)"
+            f"peak traced {peak / 2**20:7.1f} MiB"
+            + (f" + mapped record {mapped / 2**20:.1f} MiB" if mapped else "")
+            + f"  ({len(res.channels)} channels)"
         )
 
 

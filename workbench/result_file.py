@@ -92,6 +92,9 @@ class ResultWriter:
         Samples per HDF5 chunk.
     compression : str
         One of :data:`COMPRESSIONS`.
+    threads : int, optional
+        Threads compressing gzip chunks in the background (:class:`DeflateChunks`; default
+        :data:`COMPRESS_THREADS`, 0: HDF5's own filter on the writing thread).
     """
 
     def __init__(
@@ -104,6 +107,7 @@ class ResultWriter:
         dtype: str = "float64",
         chunk: int = 16384,
         compression: str = "gzip",
+        threads: int | None = None,
     ):
         import h5py
 
@@ -149,7 +153,8 @@ class ResultWriter:
             d.attrs["units"] = json.dumps([channels[c][1] for c in cols])
             d.attrs["first_index"], d.attrs["step"] = 0, q
             self.groups.append((np.array(cols), Decimator(q, len(cols)), d))
-        self.pool = ThreadPoolExecutor(COMPRESS_THREADS, "deflate") if compression == "gzip" else None
+        n_threads = COMPRESS_THREADS if threads is None else int(threads)
+        self.pool = ThreadPoolExecutor(n_threads, "deflate") if compression == "gzip" and n_threads > 0 else None
         self.sinks: list[DeflateChunks | None] = [
             DeflateChunks(d, chunk, self.pool) if self.pool is not None else None for _, _, d in self.groups
         ]

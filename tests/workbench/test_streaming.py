@@ -119,6 +119,23 @@ def test_recording_settings_are_checked_before_the_run(tmp_path):
         Recording(tmp_path / "x.h5", dtype="float16")
     with pytest.raises(InputError, match="rates"):
         Recording(tmp_path / "x.h5", rates={"*": -1.0})
+    for bad in (-1, 1.5, True):
+        with pytest.raises(InputError, match="threads"):
+            Recording(tmp_path / "x.h5", threads=bad)
+
+
+def test_background_and_inline_compression_store_the_same_numbers(tmp_path):
+    """threads=0 (HDF5's own filter on the writing thread, as a sweep's workers record) and the default
+    background threads, for a run with decimated channels and a partial last chunk."""
+    sys_ = two_inertia()
+    runs = {}
+    for threads in (0, None):
+        rec = Recording(tmp_path / f"{threads}.h5", rates={"m.*": 1000.0}, chunk=1000, threads=threads)
+        res = simulate(sys_, 2.0, 8000.0, solver=RK4(max_step=1e-4), inputs=TORQUE, recording=rec)
+        runs[threads] = {c: res[c] for c in res.channels}
+    assert runs[0].keys() == runs[None].keys()
+    for c in runs[0]:
+        np.testing.assert_array_equal(runs[0][c], runs[None][c])
 
 
 def test_a_failed_streamed_run_keeps_the_samples_before_the_failure(tmp_path):

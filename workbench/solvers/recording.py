@@ -71,6 +71,10 @@ class Recording:
         ``"gzip"`` (level 1, default), ``"lzf"`` (faster, larger) or ``"none"``.
     chunk : int
         Samples per HDF5 chunk of a channel.
+    threads : int, optional
+        Threads that compress gzip chunks while the run goes on (default: up to 2, by the machine's
+        cores); 0 compresses on the writing thread, as HDF5 does, for processes that already keep
+        every core busy (a sweep's workers).
     """
 
     path: str | Path
@@ -79,6 +83,7 @@ class Recording:
     dtype: str = "float64"
     compression: str = "gzip"
     chunk: int = 16384
+    threads: int | None = None
 
     def __post_init__(self):
         if self.dtype not in DTYPES:
@@ -87,6 +92,10 @@ class Recording:
             raise InputError("compression", f"expected one of {', '.join(COMPRESSIONS)}, got {self.compression!r}")
         if not (isinstance(self.chunk, int) and not isinstance(self.chunk, bool) and self.chunk >= 1):
             raise InputError("chunk", f"expected a whole number >= 1 of samples, got {self.chunk!r}")
+        if self.threads is not None and not (
+            isinstance(self.threads, int) and not isinstance(self.threads, bool) and self.threads >= 0
+        ):
+            raise InputError("threads", f"expected a whole number >= 0 of compression threads, got {self.threads!r}")
         if not isinstance(self.rates, Mapping):
             raise InputError("rates", f"expected a mapping of channel pattern to Hz, got {self.rates!r}")
         for pattern, rate in self.rates.items():
@@ -233,6 +242,7 @@ class Recorder:
                 dtype=recording.dtype,
                 chunk=recording.chunk,
                 compression=recording.compression,
+                threads=recording.threads,
             )
             self.sink = StreamSink(writer, ny)
         self.done = 0

@@ -335,7 +335,7 @@ class GearMesh(Block):
         phi = dir1 * self.z_1 * (wheel.angle - carrier.angle) + p["phase"]
         phi_rate = dir1 * self.z_1 * w1
         # one sine and cosine (the compiler merges them into one sincos call), the second harmonic by the
-        # double-angle identities: four library calls fewer per mesh and right-hand side (docs/performance.md)
+        # double-angle identities: one library call per mesh and right-hand side instead of four (docs/performance.md)
         sin1, cos1 = ca.sin(phi), ca.cos(phi)
         sin2, cos2 = 2 * (sin1 * cos1), cos1 * cos1 - sin1 * sin1
         s_te = p["te2"] * sin2 + p["te1"] * sin1  # in this order sin and cos are evaluated next to each other

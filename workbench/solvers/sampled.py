@@ -214,7 +214,7 @@ def plant_rhs(system: System, lay: SampledLayout) -> ca.Function:
 
     Between samples the controller's states are frozen (their rows masked), so the plant's RK4
     stages need not compute their derivatives: the zero rows drop those operations (in the
-    start-up the current references' table look-ups and the controllers' algebra, 1,811 → 1,645
+    start-up the current references' table look-ups and the controllers' algebra, 1,914 → 1,748
     operations) from the four stages of every step. The controller's own step at the sample
     uses the full right-hand side."""
     dae = system.ode_dae

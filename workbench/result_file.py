@@ -233,33 +233,38 @@ class DeflateChunks:
     def __init__(self, d, chunk: int, pool: ThreadPoolExecutor):
         self.d, self.chunk, self.pool = d, int(chunk), pool
         self.dtype = d.dtype
-        self.pending = np.empty((0, d.shape[1]), dtype=self.dtype)
+        self.buffer = np.empty((self.chunk, d.shape[1]), dtype=self.dtype, order="F")  # the open chunk row
+        self.filled = 0
         self.rows = 0  # rows handed to the pool (the dataset's extent)
         self.queue: deque[tuple[int, list[Future]]] = deque()
 
     def push(self, block: np.ndarray) -> None:
         """Append rows; every full chunk row is submitted for compression."""
-        if not len(block):
-            return
-        self.pending = np.concatenate([self.pending, np.asarray(block, dtype=self.dtype)])
-        while len(self.pending) >= self.chunk:
-            self._submit(self.pending[: self.chunk], self.chunk)
-            self.pending = self.pending[self.chunk :]
+        k = 0
+        while k < len(block):
+            n = min(self.chunk - self.filled, len(block) - k)
+            self.buffer[self.filled : self.filled + n] = block[k : k + n]
+            self.filled += n
+            k += n
+            if self.filled == self.chunk:
+                self._submit(self.buffer, self.chunk)
+                self.buffer = np.empty_like(self.buffer)  # the pool still reads the full one
+                self.filled = 0
         self._drain(self.IN_FLIGHT)
 
     def finish(self) -> None:
         """Submit the partial last chunk (padded) and write everything."""
-        n = len(self.pending)
-        if n:
-            padded = np.zeros((self.chunk, self.pending.shape[1]), dtype=self.dtype)
-            padded[:n] = self.pending
-            self._submit(padded, n)
-            self.pending = self.pending[:0]
+        if self.filled:
+            self.buffer[self.filled :] = 0
+            self._submit(self.buffer, self.filled)
+            self.filled = 0
         self._drain(0)
 
-    def _submit(self, rows: np.ndarray, valid: int) -> None:
-        columns = np.asfortranarray(rows)
-        self.queue.append((self.rows, [self.pool.submit(shuffle_deflate, columns[:, j]) for j in range(rows.shape[1])]))
+    def _submit(self, columns: np.ndarray, valid: int) -> None:
+        # columns: (chunk × channels), column-major, not written again until its futures are done
+        self.queue.append(
+            (self.rows, [self.pool.submit(shuffle_deflate, columns[:, j]) for j in range(columns.shape[1])])
+        )
         self.rows += valid
         self.d.resize((self.rows, self.d.shape[1]))
 

@@ -68,7 +68,8 @@ class Recording:
     dtype : str
         ``"float64"`` (default) or ``"float32"`` storage (about 7 significant digits).
     compression : str
-        ``"gzip"`` (level 1, default), ``"lzf"`` (faster, larger) or ``"none"``.
+        ``"gzip"`` (level 1, default), ``"lzf"`` (an h5py filter, larger; on the writing thread, so slower than the
+        default gzip on its background threads) or ``"none"``.
     chunk : int
         Samples per HDF5 chunk of a channel.
     threads : int, optional

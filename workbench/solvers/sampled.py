@@ -31,7 +31,7 @@ import numpy as np
 from workbench.codegen import CompiledFunction
 from workbench.errors import InputError
 from workbench.solvers.base import BackendOptions, RunSetup, positive, whole
-from workbench.solvers.fixed_step import RK4, expanded, ode_functions, rk4_steps
+from workbench.solvers.fixed_step import RK4, ode_functions, rk4_steps
 from workbench.solvers.recording import Recorder, RunFailure
 from workbench.solvers.sundials import CVODES, IDAS, AdaptiveOptions, integrator
 from workbench.system import System
@@ -209,17 +209,18 @@ def sampled_functions(system: System, lay: SampledLayout, y_index=None) -> list[
     return ode_functions(system, y_index, lay.iy_cmd)
 
 
-def plant_rhs(system: System, lay: SampledLayout) -> ca.Function:
-    """``rhs(t, x, p, u)`` (scaled, z eliminated) with the digital states' rows zero, expanded.
+def plant_rhs(rhs: ca.Function, lay: SampledLayout) -> ca.Function:
+    """``rhs(t, x, p, u)`` with the digital states' rows zero.
 
     Between samples the controller's states are frozen (their rows masked), so the plant's RK4
     stages need not compute their derivatives: the zero rows drop those operations (in the
     start-up the current references' table look-ups and the controllers' algebra, 1,914 → 1,748
     operations) from the four stages of every step. The controller's own step at the sample
-    uses the full right-hand side."""
-    dae = system.ode_dae
-    t, x, p, u = system.t, system.x, system.p, system.u
-    return expanded(ca.Function("rhs_plant", [t, x, p, u], [dae["ode"] * ca.DM(lay.mask)]))
+    uses the full right-hand side. An expanded (SX) ``rhs`` is masked as it is, without a second
+    expansion; otherwise the mask multiplies its call."""
+    mask = ca.DM(lay.mask)
+    args: list = rhs.sx_in() if rhs.is_a("SXFunction") else rhs.mx_in()
+    return ca.Function("rhs_plant", args, [rhs.call(args)[0] * mask], rhs.name_in(), rhs.name_out())
 
 
 def period_function(
@@ -233,7 +234,7 @@ def period_function(
     t_k + (1..m) T_s / m.
     """
     f, y, commands = sampled_functions(system, lay, y_index)
-    f_plant = plant_rhs(system, lay)
+    f_plant = plant_rhs(f, lay)
     nx, nh, ne, npar = len(system.x_names), len(lay.holds), len(lay.iu_ext), len(system.p_names)
     X, Pend, Tk, P = ca.MX.sym("x", nx), ca.MX.sym("pending", nh), ca.MX.sym("t_k"), ca.MX.sym("p", npar)
     Uext = ca.MX.sym("U_ext", external_rows(ne), m)

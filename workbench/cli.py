@@ -509,20 +509,17 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     # further commands (eigen, tune, ...) register under the entry-point group
     # "workbench.commands": a function register(subparsers) that adds its parser
     if command not in BUILT_IN_COMMANDS:
-        for ep in sorted(metadata.entry_points(group=COMMAND_GROUP), key=lambda e: e.name):
-            if command is None or ep.name == command or command not in entry_point_names():
+        entry_points = sorted(metadata.entry_points(group=COMMAND_GROUP), key=lambda e: e.name)
+        known = {ep.name for ep in entry_points}
+        for ep in entry_points:
+            if command is None or ep.name == command or command not in known:
                 ep.load()(sub)
     return ap
 
 
-def entry_point_names() -> set[str]:
-    """Names of the commands registered under the ``workbench.commands`` entry points."""
-    return {ep.name for ep in metadata.entry_points(group=COMMAND_GROUP)}
-
-
 def requested_command(argv: list[str]) -> str | None:
-    """The command word of ``argv`` (its first word not starting with ``-``), or None."""
-    return next((a for a in argv if not a.startswith("-")), None)
+    """The command word of ``argv``, or None where it does not start with one (``-h``: the help lists them all)."""
+    return argv[0] if argv and not argv[0].startswith("-") else None
 
 
 def main(argv=None) -> int:

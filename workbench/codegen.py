@@ -72,8 +72,11 @@ static void casadi_interpn_1d(casadi_real* res, const casadi_real* grid, const c
 """
 
 
-SOURCE_STEPS = "specialise_source " + hashlib.sha256((INTERPN_1D.pattern + INTERPN_1D_BODY).encode()).hexdigest()[:16]
-"""What is done to the generated C before compiling (part of the cache key: a change rebuilds)."""
+SOURCE_STEPS = (
+    "specialise_source v1 " + hashlib.sha256((INTERPN_1D.pattern + INTERPN_1D_BODY).encode()).hexdigest()[:16]
+)
+"""What is done to the generated C before compiling (part of the cache key: a change of the pattern or the body
+rebuilds by itself; bump the version when :func:`specialise_source` changes otherwise)."""
 
 
 def specialise_source(source: str) -> str:

@@ -189,7 +189,14 @@ class ResultWriter:
             self.file.close()
 
     def abandon(self) -> None:
-        """Close the file without finishing (a run that raised past the recorder)."""
+        """Close the file without finishing (a run that raised past the recorder); the chunks already
+        compressed in the background are written."""
+        try:
+            for sink in self.sinks:
+                if sink is not None:
+                    sink.abandon()
+        except Exception:  # pragma: no cover - best effort: the file is closed below in any case
+            pass
         try:
             self._stop_pool()
             self.file.close()
@@ -223,56 +230,72 @@ class DeflateChunks:
     start-up's dynamic run went there (docs/performance.md). Here every full chunk of every
     column is shuffled and deflated by :func:`shuffle_deflate` on a thread pool while the run goes
     on, and written in order as it comes back with ``write_direct_chunk`` (HDF5's ``H5Dwrite_chunk``):
-    the bytes HDF5's own filters would store, so every reader decodes them. At most
-    :data:`IN_FLIGHT` rows of chunks wait, so memory stays bounded. The last, partial chunk is
-    padded with zeros beyond the dataset's extent (never read).
+    the bytes HDF5's own filters would store, so every reader decodes them (the dataset's filters
+    are checked to be exactly those). After each :meth:`push` at most :data:`IN_FLIGHT` chunk rows
+    wait, so memory stays bounded. The dataset's extent grows as chunks are written, so a run
+    stopped in between holds what was written; :meth:`abandon` writes what is already compressed.
+    The last, partial chunk is padded with zeros beyond the extent (never read).
     """
 
     IN_FLIGHT = 2
 
     def __init__(self, d, chunk: int, pool: ThreadPoolExecutor):
+        pipeline = (d.compression, d.compression_opts, d.shuffle, d.fletcher32, d.scaleoffset, d.chunks)
+        if pipeline != ("gzip", DEFLATE_LEVEL, True, False, None, (int(chunk), 1)):
+            raise ValueError(f"{d.name}: background compression writes shuffle + deflate {DEFLATE_LEVEL} "
+                             f"chunks of ({chunk}, 1), the dataset has {pipeline}")  # fmt: skip
         self.d, self.chunk, self.pool = d, int(chunk), pool
         self.dtype = d.dtype
         self.buffer = np.empty((self.chunk, d.shape[1]), dtype=self.dtype, order="F")  # the open chunk row
         self.filled = 0
-        self.rows = 0  # rows handed to the pool (the dataset's extent)
-        self.queue: deque[tuple[int, list[Future]]] = deque()
+        self.submitted = 0  # rows handed to the pool
+        self.queue: deque[tuple[int, int, list[Future]]] = deque()  # (first row, rows, one future per column)
 
     def push(self, block: np.ndarray) -> None:
         """Append rows; every full chunk row is submitted for compression."""
         k = 0
         while k < len(block):
             n = min(self.chunk - self.filled, len(block) - k)
-            self.buffer[self.filled : self.filled + n] = block[k : k + n]
+            with np.errstate(over="ignore"):  # float32 storage: beyond its range is inf, as HDF5 converts
+                self.buffer[self.filled : self.filled + n] = block[k : k + n]
             self.filled += n
             k += n
             if self.filled == self.chunk:
-                self._submit(self.buffer, self.chunk)
-                self.buffer = np.empty_like(self.buffer)  # the pool still reads the full one
-                self.filled = 0
+                full, self.buffer, self.filled = self.buffer, np.empty_like(self.buffer), 0  # the pool reads `full`
+                self._submit(full, self.chunk)
         self._drain(self.IN_FLIGHT)
 
     def finish(self) -> None:
         """Submit the partial last chunk (padded) and write everything."""
         if self.filled:
-            self.buffer[self.filled :] = 0
-            self._submit(self.buffer, self.filled)
-            self.filled = 0
+            last, n, self.filled = self.buffer, self.filled, 0
+            last[n:] = 0
+            self._submit(last, n)
         self._drain(0)
+
+    def abandon(self) -> None:
+        """Write the chunk rows whose compression has finished, in order, up to the first that has not."""
+        while self.queue and all(f.done() and not f.cancelled() and f.exception() is None for f in self.queue[0][2]):
+            self._write_first()
 
     def _submit(self, columns: np.ndarray, valid: int) -> None:
         # columns: (chunk × channels), column-major, not written again until its futures are done
-        self.queue.append(
-            (self.rows, [self.pool.submit(shuffle_deflate, columns[:, j]) for j in range(columns.shape[1])])
-        )
-        self.rows += valid
-        self.d.resize((self.rows, self.d.shape[1]))
+        futures = [self.pool.submit(shuffle_deflate, columns[:, j]) for j in range(columns.shape[1])]
+        self.queue.append((self.submitted, valid, futures))
+        self.submitted += valid
 
     def _drain(self, keep: int) -> None:
         while len(self.queue) > keep:
-            row0, futures = self.queue.popleft()
-            for j, f in enumerate(futures):
-                self.d.id.write_direct_chunk((row0, j), f.result())
+            self._write_first()
+
+    def _write_first(self) -> None:
+        """Write the oldest chunk row (extent first: a chunk is written inside it); dropped only once written."""
+        row0, valid, futures = self.queue[0]
+        if self.d.shape[0] < row0 + valid:
+            self.d.resize((row0 + valid, self.d.shape[1]))
+        for j, f in enumerate(futures):
+            self.d.id.write_direct_chunk((row0, j), f.result())
+        self.queue.popleft()
 
 
 def append_rows(d, block: np.ndarray) -> None:

@@ -54,6 +54,7 @@ import tempfile
 import threading
 import time
 import traceback
+import warnings
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -544,6 +545,13 @@ def point_metrics(summary, keys: Sequence[str]) -> dict[str, float | None]:
     return out
 
 
+def netcdf_text(text: str) -> str:
+    """``text`` as netCDF3 stores it: ASCII, other characters as Python escapes (``Δ`` → ``\\u0394``;
+    ``text.encode().decode("unicode_escape")`` undoes it). scipy's writer refuses what Latin-1 cannot
+    encode, and readers take names as UTF-8."""
+    return text.encode("ascii", "backslashreplace").decode("ascii")
+
+
 def metrics_dataset(
     axes: Sequence[Axis],
     points: Sequence[Mapping[str, float]],
@@ -558,7 +566,7 @@ def metrics_dataset(
     import xarray as xr
 
     def var_name(k: str) -> str:
-        return k.replace("/", "|")
+        return netcdf_text(k.replace("/", "|"))
 
     def value(row, k):
         v = row["metrics"].get(k) if row["status"] == "ok" else None
@@ -571,16 +579,19 @@ def metrics_dataset(
     }
     coords: dict[str, object]
     if mode == "grid":
-        dims: list[str] = [a.pattern.replace("/", "|") for a in axes]
+        dims: list[str] = [var_name(a.pattern) for a in axes]
         shape = [len(a.values) for a in axes]
         coords = {d: list(a.values) for d, a in zip(dims, axes)}
-        data = {var_name(k): (dims, columns[k].reshape(shape), {"summary_key": k}) for k in names}
+        data = {var_name(k): (dims, columns[k].reshape(shape), {"summary_key": netcdf_text(k)}) for k in names}
     else:
         coords = {"point": np.arange(len(points))}
-        coords |= {a.pattern.replace("/", "|"): ("point", [p[a.pattern] for p in points]) for a in axes}
-        data = {var_name(k): (["point"], columns[k], {"summary_key": k}) for k in names}
+        coords |= {var_name(a.pattern): ("point", [p[a.pattern] for p in points]) for a in axes}
+        data = {var_name(k): (["point"], columns[k], {"summary_key": netcdf_text(k)}) for k in names}
     ds = xr.Dataset(data, coords=coords)
-    ds.attrs.update({k: (v if isinstance(v, (str, int, float)) else json.dumps(v)) for k, v in attrs.items()})
+    ds.attrs.update(
+        {k: (netcdf_text(v) if isinstance(v, str) else v if isinstance(v, (int, float)) else json.dumps(v))
+         for k, v in attrs.items()}
+    )  # fmt: skip
     return ds
 
 
@@ -909,8 +920,15 @@ def run_sweep(plan: SweepPlan, engine: Engine, *, progress: bool = True) -> dict
         with interrupts.deferred_signals():
             # xarray takes a distributed lock (round trips to the scheduler) per variable while a Client is the
             # default scheduler: 4.3 s for the start-up's ~600 metrics; the numbers are in memory, no lock is needed
-            with dask.config.set(scheduler="synchronous"):
-                ds.to_netcdf(str(folder.staging / "metrics.nc"), engine="scipy", format="NETCDF3_64BIT")
+            try:
+                with dask.config.set(scheduler="synchronous"):
+                    ds.to_netcdf(str(folder.staging / "metrics.nc"), engine="scipy", format="NETCDF3_64BIT")
+            except (OSError, ValueError, TypeError, UnicodeError) as err:  # the points' files and summary stay
+                summary["metrics_nc_error"] = f"{type(err).__name__}: {err}"
+                warnings.warn(
+                    f"metrics.nc not written ({summary['metrics_nc_error']}); summary.json has the metrics",
+                    stacklevel=2,
+                )
             (folder.staging / "summary.json").write_text(strict_json(summary))
             summary["written"] = [str(p) for p in folder.commit()]
     return summary

@@ -228,3 +228,37 @@ def test_chunks_compressed_in_the_background_are_what_hdf5_s_own_filters_decode(
     with h5py.File(tmp_path / "bg.h5", "r") as f:
         ours = f["channels/step1"].id.get_storage_size()
     assert abs(ours - plain) <= 0.01 * plain  # the same compression (the padded last chunk costs a little)
+
+
+def test_an_abandoned_background_writer_keeps_the_rows_it_wrote_and_no_zeros(tmp_path):
+    """The extent grows as chunks are written: a writer abandoned with chunks still queued holds the rows of
+    the chunks it wrote (those already compressed), never a stretch of unwritten zeros."""
+    from workbench.result_file import ResultWriter
+
+    data = np.arange(1.0, 2501.0)[:, None] * np.array([[1.0, -2.0]])
+    w = ResultWriter(tmp_path / "a.h5", None, [("a", "N"), ("b", "N")], 100.0, chunk=100, compression="gzip")
+    w.append(data)  # 25 full chunk rows: all but the last IN_FLIGHT written, those wait for abandon
+    for _, _, futures in w.sinks[0].queue:
+        for f in futures:
+            f.result()  # compressed, not yet written
+    w.abandon()
+    with h5py.File(tmp_path / "a.h5", "r") as f:
+        back = f["channels/step1"][...]
+    assert back.shape == (2500, 2)
+    np.testing.assert_array_equal(back, data)
+
+
+def test_float32_storage_beyond_its_range_is_inf_without_a_warning(tmp_path):
+    """As HDF5's own conversion does (the background writer casts with numpy, which would warn)."""
+    import warnings
+
+    from workbench.result_file import ResultWriter
+
+    w = ResultWriter(tmp_path / "o.h5", None, [("a", "N")], 100.0, dtype="float32", chunk=10, compression="gzip")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        w.append(np.array([[1.0], [1e300], [-1e300]] * 5))
+        w.close({})
+    with h5py.File(tmp_path / "o.h5", "r") as f:
+        back = f["channels/step1"][...]
+    np.testing.assert_array_equal(back[:3, 0], np.array([1.0, np.inf, -np.inf], dtype=np.float32))

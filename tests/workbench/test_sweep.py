@@ -311,3 +311,26 @@ def test_the_workers_a_sweep_starts_run_without_the_statistical_profiler(engine)
 
     settings = engine.client.run(lambda: dask.config.get(WORKER_PROFILER))
     assert len(settings) == 2 and not any(settings.values())
+
+
+def test_metrics_with_names_outside_ascii_are_written_escaped(tmp_path):
+    """netCDF3 (scipy) takes ASCII names: a metric key, an axis pattern and an attribute with other characters are
+    stored as Python escapes, which decode back to the names; the values are the metrics'."""
+    import dask
+
+    from workbench.sweep import Axis, metrics_dataset
+
+    rows = [{"status": "ok", "metrics": {"ΔT_max": 1.5, "µ": 2.0}}, {"status": "failed", "metrics": {}}]
+    ds = metrics_dataset(
+        [Axis("Δ.c", (1.0, 2.0))], [{"Δ.c": 1.0}, {"Δ.c": 2.0}], rows, "grid", ["ΔT_max", "µ"],
+        {"problem": "/home/jürgen/spëc.toml", "cases": ["Gang 1 – Δ"], "sweep_mode": "grid"},
+    )  # fmt: skip
+    with dask.config.set(scheduler="synchronous"):
+        ds.to_netcdf(str(tmp_path / "m.nc"), engine="scipy", format="NETCDF3_64BIT")
+    back = xr.open_dataset(tmp_path / "m.nc").load()
+    names = {v: back[v].attrs["summary_key"].encode().decode("unicode_escape") for v in back.data_vars}
+    assert set(names.values()) == {"ΔT_max", "µ", "ok"}
+    by_key = {k: v for v, k in names.items()}
+    np.testing.assert_array_equal(back[by_key["ΔT_max"]].values, [1.5, np.nan])
+    assert back.attrs["problem"].encode().decode("unicode_escape") == "/home/jürgen/spëc.toml"
+    assert [d.encode().decode("unicode_escape") for d in back.dims] == ["Δ.c"]

@@ -173,11 +173,14 @@ def result_array(n: int, ny: int) -> np.ndarray:
     nbytes = n * ny * 8
     if nbytes < SMALL_PAGES_FROM_BYTES or not hasattr(mmap, "MADV_NOHUGEPAGE"):
         return np.empty((n, ny), order="F")
-    # MAP_POPULATE: the kernel maps every page at once (0.11 s for 0.5 GB) instead of one fault per page as the
-    # run writes them (0.15 s); the record is written whole anyway
-    populate = getattr(mmap, "MAP_POPULATE", 0)
-    mapped = mmap.mmap(-1, nbytes, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS | populate)
-    mapped.madvise(mmap.MADV_NOHUGEPAGE)
+    try:
+        mapped = mmap.mmap(-1, nbytes, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
+    except OSError:  # no such mapping here (or no memory: then numpy says so)
+        return np.empty((n, ny), order="F")
+    try:
+        mapped.madvise(mmap.MADV_NOHUGEPAGE)
+    except OSError:  # a kernel without transparent huge pages: there is nothing to advise
+        pass
     return np.frombuffer(mapped, dtype=np.float64).reshape((n, ny), order="F")
 
 

@@ -155,20 +155,16 @@ class ResultWriter:
             self.groups.append((np.array(cols), Decimator(q, len(cols)), d))
         n_threads = COMPRESS_THREADS if threads is None else int(threads)
         self.pool = ThreadPoolExecutor(n_threads, "deflate") if compression == "gzip" and n_threads > 0 else None
-        self.sinks: list[DeflateChunks | None] = [
-            DeflateChunks(d, chunk, self.pool) if self.pool is not None else None for _, _, d in self.groups
+        self.sinks: list[DeflateChunks | AppendRows] = [
+            DeflateChunks(d, chunk, self.pool) if self.pool is not None else AppendRows(d) for _, _, d in self.groups
         ]
         self.samples = 0
 
     def append(self, rows: np.ndarray) -> None:
         """Write the next output samples (rows × channels, in the channel order)."""
         rows = np.asarray(rows)
-        for (cols, dec, d), sink in zip(self.groups, self.sinks):
-            block = dec.push(rows[:, cols])
-            if sink is None:
-                append_rows(d, block)
-            else:
-                sink.push(block)
+        for (cols, dec, _), sink in zip(self.groups, self.sinks):
+            sink.push(dec.push(rows[:, cols]))
         self.samples += len(rows)
 
     def close(self, meta: Mapping) -> None:
@@ -176,12 +172,9 @@ class ResultWriter:
         from workbench.results import json_default
 
         try:
-            for (_, dec, d), sink in zip(self.groups, self.sinks):
-                if sink is None:
-                    append_rows(d, dec.finish())
-                else:
-                    sink.push(dec.finish())
-                    sink.finish()
+            for (_, dec, _), sink in zip(self.groups, self.sinks):
+                sink.push(dec.finish())
+                sink.finish()
             self.g.attrs["samples"] = self.samples
             self.g.attrs["meta"] = json.dumps(dict(meta), default=json_default)
         finally:
@@ -193,8 +186,7 @@ class ResultWriter:
         compressed in the background are written."""
         try:
             for sink in self.sinks:
-                if sink is not None:
-                    sink.abandon()
+                sink.abandon()
         except Exception:  # pragma: no cover - best effort: the file is closed below in any case
             pass
         try:
@@ -221,6 +213,23 @@ def shuffle_deflate(column: np.ndarray) -> bytes:
     byte position (byte 0 of every element, then byte 1, ...), then a zlib stream at :data:`DEFLATE_LEVEL`."""
     b = np.ascontiguousarray(column).view(np.uint8).reshape(len(column), column.itemsize)
     return zlib.compress(b.T.tobytes(), DEFLATE_LEVEL)
+
+
+class AppendRows:
+    """Rows appended to a dataset through HDF5's own filters, on the writing thread (the counterpart of
+    :class:`DeflateChunks` for lzf, no compression, or ``threads=0``)."""
+
+    def __init__(self, d):
+        self.d = d
+
+    def push(self, block: np.ndarray) -> None:
+        append_rows(self.d, block)
+
+    def finish(self) -> None:
+        pass  # every row is written as it comes
+
+    def abandon(self) -> None:
+        pass
 
 
 class DeflateChunks:

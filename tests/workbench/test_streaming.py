@@ -204,14 +204,14 @@ def test_chunks_compressed_in_the_background_are_what_hdf5_s_own_filters_decode(
     """The writer's gzip chunks are shuffled and deflated on threads and written raw (DeflateChunks); HDF5's
     own filter pipeline must read them back to the same numbers, for blocks that straddle chunks and a
     partial last chunk, and a file written by h5py's own filters must hold the same values."""
-    from workbench.result_file import ResultWriter
+    from workbench.result_file import DeflateChunks, ResultWriter
 
     rng = np.random.default_rng(7)
     n, chunk = 5 * 1000 + 321, 1000
     data = np.cumsum(rng.standard_normal((n, 3)), axis=0)
     channels = [("a", "N"), ("b", "m"), ("c", "rad")]
     w = ResultWriter(tmp_path / "bg.h5", None, channels, 100.0, dtype=dtype, chunk=chunk, compression="gzip")
-    assert all(s is not None for s in w.sinks)
+    assert all(isinstance(s, DeflateChunks) for s in w.sinks)
     for i0 in range(0, n, 777):  # blocks that do not line up with the chunks
         w.append(data[i0 : i0 + 777])
     w.close({})

@@ -252,13 +252,10 @@ def period_function(
     # period), the outputs and the next step's first stage k1 = f(t, x) are one CSE'd function, and at
     # the period's start (delay 1) the controller's f(t_k, x, u0) is the first step's k1.
     fuse = ne == 0 and delay == 1 and f_plant.is_a("SXFunction") and y.is_a("SXFunction")
-    fy = (
-        ca.Function(
-            "f_and_y", f_plant.sx_in(), [*f_plant.call(f_plant.sx_in()), *y.call(f_plant.sx_in())], {"cse": True}
-        )
-        if fuse
-        else None
-    )
+    fy = None
+    if fuse:
+        args = f_plant.sx_in()
+        fy = ca.Function("f_and_y", args, [*f_plant.call(args), *y.call(args)], {"cse": True})
     k1 = mask * f0 if fuse else None
     for j in range(m):
         uj = lay.u_full(Uext[:, j] if ne else [], held)

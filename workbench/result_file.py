@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import json
 import os
-import zlib
 from collections import OrderedDict, deque
 from collections.abc import Iterator, Mapping, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -34,6 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from isal import isal_zlib
 
 from workbench.decimation import Decimator
 from workbench.errors import InputError, unknown_name
@@ -94,7 +94,7 @@ class ResultWriter:
         One of :data:`COMPRESSIONS`.
     threads : int, optional
         Threads compressing gzip chunks in the background (:class:`DeflateChunks`; default
-        :data:`COMPRESS_THREADS`, 0: HDF5's own filter on the writing thread).
+        :data:`COMPRESS_THREADS`, 0: on the writing thread, as each chunk fills).
     """
 
     def __init__(
@@ -154,9 +154,12 @@ class ResultWriter:
             d.attrs["first_index"], d.attrs["step"] = 0, q
             self.groups.append((np.array(cols), Decimator(q, len(cols)), d))
         n_threads = COMPRESS_THREADS if threads is None else int(threads)
-        self.pool = ThreadPoolExecutor(n_threads, "deflate") if compression == "gzip" and n_threads > 0 else None
+        self.pool: ThreadPoolExecutor | None = None
+        if compression == "gzip" and n_threads > 0:
+            self.pool = ThreadPoolExecutor(n_threads, "deflate")
+        deflate = self.pool if self.pool is not None else InlineDeflate()
         self.sinks: list[DeflateChunks | AppendRows] = [
-            DeflateChunks(d, chunk, self.pool) if self.pool is not None else AppendRows(d) for _, _, d in self.groups
+            DeflateChunks(d, chunk, deflate) if compression == "gzip" else AppendRows(d) for _, _, d in self.groups
         ]
         self.samples = 0
 
@@ -202,22 +205,43 @@ class ResultWriter:
 
 
 COMPRESS_THREADS = max(1, min(2, os.cpu_count() or 1))
-"""Threads that compress a streamed run's chunks while it runs (zlib releases the GIL, the compiled
-runs release it too)."""
+"""Threads that compress a streamed run's chunks while it runs (ISA-L's deflate releases the GIL, the
+compiled runs release it too)."""
 
 DEFLATE_LEVEL = COMPRESSION_OPTIONS["gzip"]["compression_opts"]
+"""The gzip level the datasets declare (HDF5's deflate filter; what h5py would use to write more)."""
+
+ISAL_LEVEL = 1
+"""ISA-L's deflate level of the chunks this writer stores (its levels are 0–3)."""
 
 
 def shuffle_deflate(column: np.ndarray) -> bytes:
     """One chunk as HDF5's filter pipeline ``shuffle, deflate`` stores it: the elements' bytes regrouped by
-    byte position (byte 0 of every element, then byte 1, ...), then a zlib stream at :data:`DEFLATE_LEVEL`."""
+    byte position (byte 0 of every element, then byte 1, ...), then a zlib stream.
+
+    The stream is ISA-L's (python-isal, level :data:`ISAL_LEVEL`): a standard zlib stream that HDF5's
+    deflate filter, and so every HDF5 reader, inflates. On the start-up's channels it deflates 1.1 GB/s
+    where zlib at level 1 does 91 MB/s, in chunks 5 % larger (docs/performance.md)."""
     b = np.ascontiguousarray(column).view(np.uint8).reshape(len(column), column.itemsize)
-    return zlib.compress(b.T.tobytes(), DEFLATE_LEVEL)
+    return isal_zlib.compress(b.T.tobytes(), ISAL_LEVEL)
+
+
+class InlineDeflate:
+    """The executor of ``threads=0``: every chunk compressed at once on the writing thread."""
+
+    @staticmethod
+    def submit(fn, *args) -> Future:
+        done: Future = Future()
+        try:
+            done.set_result(fn(*args))
+        except BaseException as err:  # kept in the future, raised where the chunk is written, as with a pool
+            done.set_exception(err)
+        return done
 
 
 class AppendRows:
     """Rows appended to a dataset through HDF5's own filters, on the writing thread (the counterpart of
-    :class:`DeflateChunks` for lzf, no compression, or ``threads=0``)."""
+    :class:`DeflateChunks` for lzf and no compression)."""
 
     def __init__(self, d):
         self.d = d
@@ -235,12 +259,13 @@ class AppendRows:
 class DeflateChunks:
     """Rows appended to a gzip + shuffle dataset chunked (chunk × 1), compressed on background threads.
 
-    HDF5 compresses a chunk on the thread that writes it, one after another: 6 of the 8 s of the
-    start-up's dynamic run went there (docs/performance.md). Here every full chunk of every
-    column is shuffled and deflated by :func:`shuffle_deflate` on a thread pool while the run goes
-    on, and written in order as it comes back with ``write_direct_chunk`` (HDF5's ``H5Dwrite_chunk``):
-    the bytes HDF5's own filters would store, so every reader decodes them (the dataset's filters
-    are checked to be exactly those). After each :meth:`push` at most :data:`IN_FLIGHT` chunk rows
+    HDF5 compresses a chunk with zlib on the thread that writes it, one after another: 6 of the 8 s
+    of the start-up's dynamic run went there (docs/performance.md). Here every full chunk of every
+    column is shuffled and deflated by :func:`shuffle_deflate` (ISA-L) on ``pool`` (a thread pool
+    while the run goes on, or :class:`InlineDeflate` on the writing thread), and written in order
+    as it comes back with ``write_direct_chunk`` (HDF5's ``H5Dwrite_chunk``): the shuffled bytes in
+    a zlib stream, what HDF5's own filters decode, so every reader does (the dataset's filters are
+    checked to be exactly those). After each :meth:`push` at most :data:`IN_FLIGHT` chunk rows
     wait, so memory stays bounded. The dataset's extent grows as chunks are written, so a run
     stopped in between holds what was written; :meth:`abandon` writes what is already compressed.
     The last, partial chunk is padded with zeros beyond the extent (never read).
@@ -248,7 +273,7 @@ class DeflateChunks:
 
     IN_FLIGHT = 2
 
-    def __init__(self, d, chunk: int, pool: ThreadPoolExecutor):
+    def __init__(self, d, chunk: int, pool: ThreadPoolExecutor | InlineDeflate):
         pipeline = (d.compression, d.compression_opts, d.shuffle, d.fletcher32, d.scaleoffset, d.chunks)
         if pipeline != ("gzip", DEFLATE_LEVEL, True, False, None, (int(chunk), 1)):
             raise ValueError(f"{d.name}: background compression writes shuffle + deflate {DEFLATE_LEVEL} "

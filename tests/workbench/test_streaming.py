@@ -125,7 +125,7 @@ def test_recording_settings_are_checked_before_the_run(tmp_path):
 
 
 def test_background_and_inline_compression_store_the_same_numbers(tmp_path):
-    """threads=0 (HDF5's own filter on the writing thread, as a sweep's workers record) and the default
+    """threads=0 (each chunk compressed on the writing thread, as a sweep's workers record) and the default
     background threads, for a run with decimated channels and a partial last chunk."""
     sys_ = two_inertia()
     runs = {}
@@ -227,7 +227,10 @@ def test_chunks_compressed_in_the_background_are_what_hdf5_s_own_filters_decode(
         plain = f["x"].id.get_storage_size()
     with h5py.File(tmp_path / "bg.h5", "r") as f:
         ours = f["channels/step1"].id.get_storage_size()
-    assert abs(ours - plain) <= 0.01 * plain  # the same compression (the padded last chunk costs a little)
+    # compressed as much, within a few %: ISA-L's level-1 deflate stores a little more than zlib's level 1 (3 %
+    # here, 5 % on the start-up's channels), the padded last chunk a little more (the values read back above
+    # show that the bytes were shuffled as the dataset declares)
+    assert plain <= ours <= 1.08 * plain
 
 
 def test_an_abandoned_background_writer_keeps_the_rows_it_wrote_and_no_zeros(tmp_path):

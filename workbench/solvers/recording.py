@@ -73,9 +73,9 @@ class Recording:
     chunk : int
         Samples per HDF5 chunk of a channel.
     threads : int, optional
-        Threads that compress gzip chunks while the run goes on (default: up to 2, by the machine's
-        cores); 0 compresses on the writing thread, as HDF5 does, for processes that already keep
-        every core busy (a sweep's workers).
+        Threads that compress gzip chunks (ISA-L's deflate) while the run goes on (default: up to 2, by
+        the machine's cores); 0 compresses each chunk on the writing thread as it fills, for processes
+        that already keep every core busy (a sweep's workers).
     """
 
     path: str | Path

@@ -703,6 +703,14 @@ def sigint_ignored() -> Iterator[None]:
 WORKER_PROFILER = "distributed.worker.profile.enabled"
 """Dask setting of the workers' statistical profiler (off on the workers a sweep starts itself)."""
 
+WORKER_MALLOC_TRIM = "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_"
+"""Dask setting of glibc's ``MALLOC_TRIM_THRESHOLD_`` for the worker processes (None: not set).
+
+Dask sets it to 65536 so that workers return freed memory to the system at once. Setting it also
+fixes glibc's mmap threshold at 128 KiB, so every larger array (a run's blocks of outputs, the
+record's chunks) is mapped and faulted in anew each time: a start-up point took 9 % longer with it
+(docs/sweeps.md). The workers a sweep starts itself run without it."""
+
 
 class Engine:
     """A Dask client on a local cluster (``workers`` processes, one thread each) or on ``scheduler``."""
@@ -743,8 +751,8 @@ class Engine:
             n = 2 if workers is None else workers
             # the workers inherit it: Ctrl-C reaches the whole process group; and without the statistical
             # profiler, which samples the task thread's stack every 10 ms on the worker's event loop (the
-            # start-up's points took 5 % longer with it, docs/sweeps.md)
-            with sigint_ignored(), dask.config.set({WORKER_PROFILER: False}):
+            # start-up's points took 5 % longer with it), nor Dask's malloc trim setting (9 %, docs/sweeps.md)
+            with sigint_ignored(), dask.config.set({WORKER_PROFILER: False, WORKER_MALLOC_TRIM: None}):
                 self.cluster = LocalCluster(
                     n_workers=n,
                     threads_per_worker=1,

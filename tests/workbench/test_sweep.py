@@ -313,6 +313,14 @@ def test_the_workers_a_sweep_starts_run_without_the_statistical_profiler(engine)
     assert len(settings) == 2 and not any(settings.values())
 
 
+def test_the_workers_a_sweep_starts_run_without_dask_s_malloc_trim_threshold(engine):
+    """Dask's MALLOC_TRIM_THRESHOLD_ fixes glibc's mmap threshold: every larger array is mapped anew (docs/sweeps.md)."""
+    import os
+
+    environ = engine.client.run(lambda: os.environ.get("MALLOC_TRIM_THRESHOLD_"))
+    assert len(environ) == 2 and all(v is None for v in environ.values())
+
+
 def test_metrics_with_names_outside_ascii_are_written_escaped(tmp_path):
     """netCDF3 (scipy) takes ASCII names: a metric key, an axis pattern and an attribute with other characters are
     stored as Python escapes, which decode back to the names; the values are the metrics'."""

@@ -234,7 +234,7 @@ class InlineDeflate:
         done: Future = Future()
         try:
             done.set_result(fn(*args))
-        except BaseException as err:  # kept in the future, raised where the chunk is written, as with a pool
+        except Exception as err:  # kept in the future, raised where the chunk is written, as with a pool
             done.set_exception(err)
         return done
 

@@ -443,7 +443,7 @@ def test_own_load_elastic_energy_is_the_integral_of_the_spring_force():
 
 
 def test_own_load_force_solves_its_law_and_matches_the_numpy_reference():
-    """The CasADi own-load force (segment chosen first, one division) solves F = c(φ, F) δ with c the
+    """The CasADi own-load force (segment counted, its coefficients looked up) solves F = c(φ, F) δ with c the
     table's bilinear interpolation (an independent evaluation: ``evaluate``), below, on and beyond the
     load axis, at wrapped and negative phases, and equals the numpy reference (every segment solved)."""
     sp, _ = planetary_pairs(30, 30, 90, 1.5e-3, math.radians(20.0), math.radians(15.0), 20e-3)
@@ -466,3 +466,29 @@ def test_own_load_force_solves_its_law_and_matches_the_numpy_reference():
             assert cl == pytest.approx(max(F - table.load[-1], 0.0), abs=1e-9)
             if di > 0:
                 assert sec == pytest.approx(F / di, rel=1e-12)
+
+
+def test_own_load_force_on_a_non_uniform_phase_axis_and_its_slopes():
+    """A phase axis with uneven steps (the coefficient table's axis is searched, not divided): the CasADi force
+    equals the numpy reference, and its slopes dF/dδ and dF/dφ (what the linearisation uses) equal central
+    differences of the reference away from the kinks."""
+    angle = np.array([0.0, 0.4, 1.1, 2.0, 3.3, 4.1, 5.5, 2 * math.pi])
+    load = np.array([0.0, 100.0, 400.0, 1000.0])
+    base = 3e8 * (1.0 + 0.2 * np.cos(angle))[:, None]
+    values = base * (1.0 + 0.3 * (load / 1000.0) ** 0.25)[None, :]
+    table = MeshStiffnessTable(angle, load, values)
+    table.check_own_load_keying()
+    a, x = ca.MX.sym("phi"), ca.MX.sym("d")
+    force = table.casadi_own_load(a, x)[0]
+    f = ca.Function("own_load", [a, x], [force, ca.jacobian(force, x), ca.jacobian(force, a)])
+    rng = np.random.default_rng(11)
+    for phi, d in zip(rng.uniform(-20.0, 20.0, 40), rng.uniform(0.0, 5e-6, 40)):
+        F, dF_dd, dF_dphi = (float(v) for v in f(phi, d))
+        assert F == pytest.approx(float(table.own_load_force(phi, d)), rel=1e-12, abs=1e-9)
+        hd, hp = 1e-12, 1e-7
+        kinks = [L / float(table.evaluate(phi, L)) for L in load]
+        if min(abs(d - k) for k in kinks) > 10 * hd and min(abs(table.wrap(phi) - g) for g in angle) > 10 * hp:
+            fd = (table.own_load_force(phi, d + hd) - table.own_load_force(phi, d - hd)) / (2 * hd)
+            assert dF_dd == pytest.approx(float(fd), rel=1e-5)
+            fp = (table.own_load_force(phi + hp, d) - table.own_load_force(phi - hp, d)) / (2 * hp)
+            assert dF_dphi == pytest.approx(float(fp), rel=1e-5, abs=1e-6 * abs(F) + 1e-9)

@@ -532,42 +532,84 @@ class MeshStiffnessTable:
         """
         import casadi as ca
 
-        p = self.period
-        rows = self._column_interpolant()(periodic_key(phi, p))
+        key = periodic_key(phi, self.period)
+        rows = self._column_interpolant()(key)
         rows = [rows[i] for i in range(self.load.size)]
-        force, clamp = self._solve_own_load_selected(rows, compression)
+        force, clamp = self._solve_own_load_counted(rows, key, compression)
         secant = ca.if_else(compression > 0, force / ca.fmax(compression, 1e-300), rows[0])
         return force, secant, clamp
 
-    def _solve_own_load_selected(self, rows, d):
-        """The CasADi form of :meth:`_solve_own_load` with one division instead of 2n − 1.
+    def _solve_own_load_counted(self, rows, key, d):
+        """The CasADi form of :meth:`_solve_own_load`: the load segment counted, its coefficients looked up.
 
-        The segment is chosen first, then solved: on load segment i the force is
-        ``a_i d / (1 − b_i d)`` with ``b_i`` the slope dc/dF and ``a_i = c_i − b_i F_i``
-        (below the axis a = c_0, above it a = c_last, b = 0: the clamped stiffness).
-        Segment i holds from the deflection ``F_i / c_i`` on, tested as ``d c_i >= F_i``
-        (c_i > 0). Both branches of a CasADi ``if_else`` are evaluated, so selecting the
-        solved force of each segment (the numpy reference) costs a division per segment and
-        per load point; selecting its two coefficients costs none (docs/performance.md).
+        On load segment i the force is ``a_i d / (1 − b_i d)`` with ``b_i`` the slope dc/dF and
+        ``a_i = c_i − b_i F_i`` (below the axis a = c_0, above it a = c_last, b = 0: the clamped
+        stiffness). Segment i holds from the deflection ``F_i / c_i`` on, tested as ``d c_i >= F_i``
+        (c_i > 0, ``rows``: c at the phase ``key`` and each load point). Those deflections grow with
+        i at every phase (:meth:`check_own_load_keying` at the grid phases, and between them both
+        sides of ``F_i c_{i+1} < F_{i+1} c_i`` are linear in φ), so the segment is the number k of
+        tests that hold. a and b are linear in φ between grid phases, as c is: they are interpolated
+        from their own table, one block per k (:meth:`_coefficient_interpolant`), at ``k L + key``.
+        Selecting them segment by segment with CasADi's ``if_else`` (both branches evaluated) took
+        115 operations more per mesh (docs/performance.md).
         """
         import casadi as ca
 
         F = self.load
-        n = F.size
-        c = rows
-        a, b = c[0], 0.0 * d  # below the axis: the first load point's stiffness (clamped)
-        for i in range(n - 1):
-            s_i = (c[i + 1] - c[i]) / (F[i + 1] - F[i])
-            on = d * c[i] >= F[i]
-            a, b = ca.if_else(on, c[i] - s_i * F[i], a), ca.if_else(on, s_i, b)
-        on = d * c[n - 1] >= F[n - 1]  # above the axis: clamped
-        a, b = ca.if_else(on, c[n - 1], a), ca.if_else(on, 0.0, b)
-        force = a * d / (1.0 - b * d)
+        k = 0.0 * d
+        for i in range(F.size):
+            k = k + (d * rows[i] >= F[i])
+        interp, block = self._coefficient_interpolant()
+        ab = interp(k * block + key)
+        force = ab[0] * d / (1.0 - ab[1] * d)
         clamp = ca.fmax(F[0] - force, 0.0) * (d > 0) + ca.fmax(force - F[-1], 0.0)
         return force, clamp
 
+    def own_load_coefficients(self) -> np.ndarray:
+        """``(a, b)`` of the own-load force ``a d / (1 − b d)`` at the closed grid phases, per load segment k.
+
+        Shape (n_load + 1, n_phase, 2): k = 0 below the load axis (a = c_0, b = 0), k = i + 1 on the
+        segment from load point i to i + 1 (b = the slope dc/dF, a = c_i − b F_i), k = n_load beyond
+        the axis (a = c_last, b = 0)."""
+        _, val = self._closed()
+        F = self.load
+        n = F.size
+        out = np.zeros((n + 1, val.shape[0], 2))
+        out[0, :, 0] = val[:, 0]
+        for i in range(n - 1):
+            slope = (val[:, i + 1] - val[:, i]) / (F[i + 1] - F[i])
+            out[i + 1, :, 0] = val[:, i] - slope * F[i]
+            out[i + 1, :, 1] = slope
+        out[n, :, 0] = val[:, n - 1]
+        return out
+
+    def _coefficient_interpolant(self):
+        """CasADi 1-D interpolant of :meth:`own_load_coefficients` over ``k L + φ`` and the block length L.
+
+        The blocks lie one after the other on one axis, L = the closed phase axis' end plus its
+        first step apart, so a uniform phase axis gives a uniform axis (O(1) look-up); a phase in
+        [0, period) stays inside its block."""
+        if getattr(self, "_coefficients", None) is None:
+            import casadi as ca
+
+            ang, _ = self._closed()
+            block = float(ang[-1] + (ang[1] - ang[0]))
+            coef = self.own_load_coefficients()
+            axis = (np.arange(coef.shape[0])[:, None] * block + ang[None, :]).ravel()
+            self._coefficients = (
+                ca.interpolant(
+                    "mesh_own_load_coefficients",
+                    "linear",
+                    [axis.tolist()],
+                    coef.reshape(-1, 2).ravel(order="C").tolist(),
+                    {"lookup_mode": lookup_modes(axis)},
+                ),
+                block,
+            )
+        return self._coefficients
+
     def _solve_own_load(self, rows, d):
-        """numpy piecewise solution (the reference of :meth:`_solve_own_load_selected`): every
+        """numpy piecewise solution (the reference of :meth:`_solve_own_load_counted`): every
         segment's force, the last segment reached kept; ``rows`` is c at each load grid point (last axis)."""
         F = self.load
         n = F.size

@@ -265,3 +265,38 @@ def test_float32_storage_beyond_its_range_is_inf_without_a_warning(tmp_path):
     with h5py.File(tmp_path / "o.h5", "r") as f:
         back = f["channels/step1"][...]
     np.testing.assert_array_equal(back[:3, 0], np.array([1.0, np.inf, -np.inf], dtype=np.float32))
+
+
+def test_the_record_s_background_prefault_keeps_what_the_run_wrote(tmp_path):
+    """MADV_POPULATE_WRITE maps pages without touching them: rows already written stay, the rest reads zero, and
+    every page of the (n × ny) column-major record is mapped after it (the resident size grows by the record's
+    bytes), for a row count that is no multiple of the prefault's step."""
+    import mmap
+
+    from workbench.solvers.recording import MADV_POPULATE_WRITE, PREFAULT_ROWS, prefault_columns
+
+    if not hasattr(mmap, "MADV_NOHUGEPAGE"):
+        pytest.skip("no madvise on this platform")
+    probe = mmap.mmap(-1, mmap.PAGESIZE, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
+    try:
+        probe.madvise(MADV_POPULATE_WRITE)
+    except OSError:
+        pytest.skip("a kernel without MADV_POPULATE_WRITE (Linux < 5.14): the run touches its pages itself")
+    n, ny = PREFAULT_ROWS + 12345, 5
+    mapped = mmap.mmap(-1, n * ny * 8, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
+    rec = np.frombuffer(mapped, dtype=np.float64).reshape((n, ny), order="F")
+    rec[100:300, 3] = np.arange(200.0) + 0.5  # what the run wrote before the prefault got there
+
+    def resident_kib() -> int:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1])
+        pytest.skip("no /proc/self/status")
+
+    before = resident_kib()
+    prefault_columns(mapped, rec.ctypes.data, n, ny)
+    grown = resident_kib() - before
+    np.testing.assert_array_equal(rec[100:300, 3], np.arange(200.0) + 0.5)
+    rec[100:300, 3] = 0.0
+    assert not rec.any()
+    assert grown >= 0.9 * n * ny * 8 / 1024  # the pages are mapped (a kernel without the advice maps none)

@@ -18,6 +18,7 @@ from __future__ import annotations
 import fnmatch
 import math
 import mmap
+import threading
 import time
 import warnings
 from collections.abc import Mapping
@@ -168,7 +169,8 @@ def result_array(n: int, ny: int) -> np.ndarray:
     default ``defrag=madvise``), the first touch of a fresh record then stalls: 1.2-1.5 s for the
     7 s start-up's 0.5 GB record against 0.2 s with small pages, measured on the 2-core machine
     (docs/performance.md). Small pages cost the same every time; huge ones, when free, saved at
-    most 0.08 s there.
+    most 0.08 s there. The pages are then faulted in ahead of the run on a background thread
+    (:func:`prefault_columns`).
     """
     nbytes = n * ny * 8
     if nbytes < SMALL_PAGES_FROM_BYTES or not hasattr(mmap, "MADV_NOHUGEPAGE"):
@@ -181,7 +183,44 @@ def result_array(n: int, ny: int) -> np.ndarray:
         mapped.madvise(mmap.MADV_NOHUGEPAGE)
     except OSError:  # a kernel without transparent huge pages: there is nothing to advise
         pass
-    return np.frombuffer(mapped, dtype=np.float64).reshape((n, ny), order="F")
+    out = np.frombuffer(mapped, dtype=np.float64).reshape((n, ny), order="F")
+    threading.Thread(target=prefault_columns, args=(mapped, out.ctypes.data, n, ny), daemon=True).start()
+    return out
+
+
+MADV_POPULATE_WRITE = 23
+"""Linux's ``madvise`` advice (5.14 on) that faults pages in writable without touching them."""
+
+PREFAULT_ROWS = 65536
+"""Rows of every column a record's background prefault maps in per step (:func:`prefault_columns`)."""
+
+
+def prefault_columns(keep, address: int, n: int, ny: int) -> None:
+    """Fault a column-major (n × ny) float64 record's pages in, on this (background) thread.
+
+    The run fills the record row block by row block, every column at once; its first touch of each page
+    (a page fault and the kernel's zeroing, 0.15 s for the 7 s start-up's 0.5 GB) then stops the run.
+    Here the pages are mapped ahead of it, step by step in the same order (rows ``PREFAULT_ROWS`` at a
+    time, every column), with ``MADV_POPULATE_WRITE`` through libc, which releases the GIL; a page the run
+    has written already is left as it is. Where the advice is not known (older kernels, other systems)
+    it stops at once and the run touches the pages itself. ``keep``: the mapping, alive until done."""
+    import ctypes
+
+    try:
+        madvise = ctypes.CDLL(None, use_errno=True).madvise
+    except (OSError, AttributeError):
+        return
+    madvise.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_int]
+    page = mmap.PAGESIZE
+    for r0 in range(0, n, PREFAULT_ROWS):
+        rows = min(PREFAULT_ROWS, n - r0)
+        for c in range(ny):
+            start = address + 8 * (c * n + r0)
+            lo = start - start % page
+            hi = start + 8 * rows
+            if madvise(lo, hi - lo, MADV_POPULATE_WRITE) != 0:
+                return
+    del keep
 
 
 class MemorySink:

@@ -370,6 +370,12 @@ def copy_run(files: FileChannels, path: Path, group: str | None, meta: Mapping) 
 COPY_BLOCK = 1 << 20
 """Samples per block when a stored run is copied."""
 
+SMALL_READ_CHUNKS = 4
+"""Reads of a channel spanning at most this many chunks go through :class:`FileChannels`' chunk cache."""
+
+CHUNK_CACHE_BYTES = 32 * 2**20
+"""Bytes of decoded chunks a lazily read result keeps for its small reads."""
+
 
 class FileChannels(Mapping):
     """The channels of one stored run, read from the file when asked for (module docstring).
@@ -389,7 +395,9 @@ class FileChannels(Mapping):
             order = json.loads(g.attrs["channels"])
             self.location: dict[str, tuple[str, int]] = {}
             self.units, self.grids = {}, {}
+            self.chunk_rows: dict[str, int | None] = {}  # rows per HDF5 chunk of each dataset (None: contiguous)
             for key, d in g["channels"].items():
+                self.chunk_rows[key] = int(d.chunks[0]) if d.chunks else None
                 first, step = int(d.attrs["first_index"]), int(d.attrs["step"])
                 for j, (n, u) in enumerate(zip(json.loads(d.attrs["names"]), json.loads(d.attrs["units"]))):
                     self.location[n] = (key, j)
@@ -402,6 +410,7 @@ class FileChannels(Mapping):
         self.order = order
         self.window = (0, self.samples) if window is None else window
         self._cache: OrderedDict[str, np.ndarray] = OrderedDict()
+        self._chunks: OrderedDict[tuple[str, int], np.ndarray] = OrderedDict()
 
     def windowed(self, i0: int, i1: int) -> FileChannels:
         """The same channels restricted to run indices [i0, i1) (clipped to the present window)."""
@@ -422,7 +431,12 @@ class FileChannels(Mapping):
         return self.grid(name).times(self.fs)
 
     def read(self, name: str, k0: int | None = None, k1: int | None = None) -> np.ndarray:
-        """Stored samples k0 … k1 of the channel *within the window* (float64), read from the file."""
+        """Stored samples k0 … k1 of the channel *within the window* (float64), read from the file.
+
+        A read of at most :data:`SMALL_READ_CHUNKS` chunks goes through a bounded cache of decoded
+        chunks (:data:`CHUNK_CACHE_BYTES`): a value at a time and the windows around it, as operating
+        points and window means ask for them, open the file and decode each chunk once, not on every
+        call (0.6 ms a call for three samples of the start-up's results)."""
         import h5py
 
         g = self.grids[name]
@@ -430,9 +444,26 @@ class FileChannels(Mapping):
         a = w0 if k0 is None else w0 + k0
         b = w1 if k1 is None else min(w1, w0 + k1)
         key, j = self.location[name]
-        with h5py.File(self.path, "r") as root:
-            grp = root[self.group] if self.group else root
-            return np.asarray(grp["channels"][key][a:b, j], dtype=float)
+        rows = self.chunk_rows.get(key)
+        if rows is None or b <= a or b - a > SMALL_READ_CHUNKS * rows:
+            with h5py.File(self.path, "r") as root:
+                grp = root[self.group] if self.group else root
+                return np.asarray(grp["channels"][key][a:b, j], dtype=float)
+        first, last = a // rows, (b - 1) // rows
+        missing = [c for c in range(first, last + 1) if (name, c) not in self._chunks]
+        if missing:
+            with h5py.File(self.path, "r") as root:
+                d = (root[self.group] if self.group else root)["channels"][key]
+                for c in missing:
+                    self._chunks[(name, c)] = np.asarray(d[c * rows : (c + 1) * rows, j], dtype=float)
+        parts = []
+        for c in range(first, last + 1):
+            self._chunks.move_to_end((name, c))
+            parts.append(self._chunks[(name, c)])
+        while len(self._chunks) > max(1, CHUNK_CACHE_BYTES // (8 * rows)):
+            self._chunks.popitem(last=False)
+        block = parts[0] if len(parts) == 1 else np.concatenate(parts)
+        return block[a - first * rows : b - first * rows].copy()
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name not in self.grids:
@@ -468,6 +499,10 @@ class FileChannels(Mapping):
     def cached(self) -> list[str]:
         """The channels held in memory now."""
         return list(self._cache)
+
+    def cached_chunks(self) -> int:
+        """Decoded chunks held for small reads now."""
+        return len(self._chunks)
 
     def nbytes(self) -> int:
         """Bytes the channels take when loaded as float64 (nothing is read)."""

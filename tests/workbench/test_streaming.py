@@ -300,3 +300,32 @@ def test_the_record_s_background_prefault_keeps_what_the_run_wrote(tmp_path):
     rec[100:300, 3] = 0.0
     assert not rec.any()
     assert grown >= 0.9 * n * ny * 8 / 1024  # the pages are mapped (a kernel without the advice maps none)
+
+
+def test_small_reads_through_the_chunk_cache_are_the_file_s_samples(tmp_path, monkeypatch):
+    """Reads of a few chunks (a value at a time, short windows) are served from decoded chunks: every range,
+    inside a chunk, across chunk borders, at the end of the data and in a window of the run, equals the stored
+    samples; the cache stays within its bound; a returned block may be changed without changing the cache."""
+    from workbench import result_file
+    from workbench.result_file import FileChannels, ResultWriter
+
+    rng = np.random.default_rng(5)
+    n, chunk = 2345, 100
+    data = np.cumsum(rng.standard_normal((n, 2)), axis=0)
+    w = ResultWriter(tmp_path / "c.h5", None, [("a", "N"), ("b", "m")], 100.0, chunk=chunk, compression="gzip")
+    w.append(data)
+    w.close({})
+    monkeypatch.setattr(result_file, "CHUNK_CACHE_BYTES", 5 * chunk * 8)  # five chunks
+    files = FileChannels(tmp_path / "c.h5", None)
+    for _ in range(300):
+        k0 = int(rng.integers(0, n))
+        k1 = k0 + int(rng.integers(0, 4 * chunk + 50))  # some beyond the cache's reach, some beyond the end
+        name, col = ("a", 0) if rng.random() < 0.5 else ("b", 1)
+        np.testing.assert_array_equal(files.read(name, k0, k1), data[k0:k1, col])
+        assert files.cached_chunks() <= 5
+    block = files.read("a", 10, 20)
+    block[:] = 0.0
+    np.testing.assert_array_equal(files.read("a", 10, 20), data[10:20, 0])
+    window = files.windowed(1234, 2000)
+    np.testing.assert_array_equal(window.read("b", 5, 170), data[1239:1404, 1])
+    np.testing.assert_array_equal(window.read("b"), data[1234:2000, 1])

@@ -448,3 +448,13 @@ def test_map_files_name_the_problem(small, tmp_path):
     with pytest.raises(InputError, match="apply to MAT files only") as e:
         read_pmsm_maps(path, names={"i_d": "idVec"})
     assert e.value.field == "names"
+
+
+def test_linear_maps_that_overflow_are_refused_by_name():
+    """An inductance so large that L i leaves the float range is an InputError naming it, not inf in a table."""
+    from workbench.maps.pmsm.synthetic import linear_pmsm_maps
+
+    with pytest.raises(InputError, match="L_d.*overflow"):
+        linear_pmsm_maps(0.1, 1e307, 1e-3, 4)
+    with pytest.raises(InputError, match="L_q.*overflow"):
+        linear_pmsm_maps(0.1, 1e-3, 1e307, 4)

@@ -48,9 +48,17 @@ def linear_pmsm_maps(
     i_q = np.linspace(i_q_range[0], i_q_range[1], n_iq)
     th = period * np.arange(n_theta) / n_theta
     I, Q, _ = np.meshgrid(i_d, i_q, th, indexing="ij")
-    psi_d = L_d * I + psi_f
-    psi_q = L_q * Q
-    T = 1.5 * p * (psi_f * Q + (L_d - L_q) * I * Q)
+    with np.errstate(over="ignore", invalid="ignore"):  # refused below, by name, instead of a numpy warning
+        psi_d = L_d * I + psi_f
+        psi_q = L_q * Q
+        T = 1.5 * p * (psi_f * Q + (L_d - L_q) * I * Q)
+    for field, table in (("L_d", psi_d), ("L_q", psi_q), ("psi_f", T)):
+        if not np.all(np.isfinite(table)):
+            raise InputError(
+                field,
+                f"the maps overflow the float range over the current ranges {i_d_range!r}, {i_q_range!r} A "
+                f"(psi_f = {psi_f!r} Wb, L_d = {L_d!r} H, L_q = {L_q!r} H)",
+            )
     return PmsmMaps(i_d, i_q, th, psi_d, psi_q, T, p, period, name="linear_pmsm_maps")
 
 

@@ -492,3 +492,13 @@ def test_own_load_force_on_a_non_uniform_phase_axis_and_its_slopes():
             assert dF_dd == pytest.approx(float(fd), rel=1e-5)
             fp = (table.own_load_force(phi + hp, d) - table.own_load_force(phi - hp, d)) / (2 * hp)
             assert dF_dphi == pytest.approx(float(fp), rel=1e-5, abs=1e-6 * abs(F) + 1e-9)
+
+
+def test_the_casadi_own_load_force_refuses_a_table_its_count_cannot_key():
+    """Stiffness growing faster than the load (F / c falling with F): no unique force-deflection law, refused by name."""
+    angle = np.linspace(0.0, 2 * math.pi, 9)
+    load = np.array([0.0, 100.0, 200.0])
+    values = np.tile([1e8, 1e8, 5e8], (angle.size, 1))  # F/c: 0, 1e-6, 4e-7: falls
+    table = MeshStiffnessTable(angle, load, values)
+    with pytest.raises(InputError, match="mesh_stiffness.values"):
+        table.casadi_own_load(ca.MX.sym("phi"), ca.MX.sym("d"))

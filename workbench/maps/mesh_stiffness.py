@@ -588,10 +588,17 @@ class MeshStiffnessTable:
 
         The blocks lie one after the other on one axis, L = the closed phase axis' end plus its
         first step apart, so a uniform phase axis gives a uniform axis (O(1) look-up); a phase in
-        [0, period) stays inside its block."""
+        [0, period) stays inside its block.
+
+        Raises
+        ------
+        InputError
+            A table that cannot be keyed by its own load (:meth:`check_own_load_keying`): the count
+            would not be the segment."""
         if getattr(self, "_coefficients", None) is None:
             import casadi as ca
 
+            self.check_own_load_keying()
             ang, _ = self._closed()
             block = float(ang[-1] + (ang[1] - ang[0]))
             coef = self.own_load_coefficients()

@@ -352,12 +352,12 @@ def copy_run(files: FileChannels, path: Path, group: str | None, meta: Mapping) 
     steps = {n: files.grids[n].step for n in names}
     writer = ResultWriter(path, group, [(n, files.units.get(n, "")) for n in names], files.fs, steps)
     try:
-        for cols, _, d in writer.groups:
+        for (cols, _, d), sink in zip(writer.groups, writer.sinks):  # each group's own sink, as a run writes
             members = [names[c] for c in cols]
             g = files.grid(members[0])
             d.attrs["first_index"] = g.first - files.window[0]
             for k0 in range(0, g.length, COPY_BLOCK):
-                append_rows(d, np.column_stack([files.read(n, k0, k0 + COPY_BLOCK) for n in members]))
+                sink.push(np.column_stack([files.read(n, k0, k0 + COPY_BLOCK) for n in members]))
         writer.groups = [(cols, Decimator(1, len(cols)), d) for cols, _, d in writer.groups]  # nothing to filter
         writer.samples = files.window[1] - files.window[0]
     except BaseException:

@@ -433,8 +433,8 @@ def run_point(task: PointTask) -> dict:
         for case in task.cases:
             system = case_system(problem, case)
             before = compiled_ids(system)
-            # compressed on the worker's own thread: the other workers keep the other cores busy (background
-            # threads made a sweep of 8 points on 2 workers 25 % slower)
+            # compressed on the worker's own thread: the other workers keep the other cores busy (with zlib,
+            # background threads made a sweep of 8 points on 2 workers 25 % slower; with ISA-L a 7 s point records in 0.23 s)
             extra = {"recording": Recording(stream, group=case.replace("/", "|"), threads=0)} if streams else {}
             try:
                 runs[case] = problem.run(case, t_end=task.t_end, fs=task.fs, params=task.params[case], **extra)

@@ -25,6 +25,7 @@ import os
 import re
 import subprocess
 import tempfile
+import threading
 import warnings
 from functools import cache
 from pathlib import Path
@@ -109,6 +110,20 @@ class CompileError(WorkbenchError):
     """The C compiler failed on generated code."""
 
 
+class CallMemory:
+    """What one call of a compiled CasADi function writes besides its outputs: the argument and result
+    pointer arrays and the integer and real work vectors (sizes from ``f.sz_arg()``, ``sz_res``, ``sz_iw``,
+    ``sz_w``). One per thread that calls the function."""
+
+    def __init__(self, f: ca.Function):
+        self.arg = (ctypes.c_void_p * max(f.sz_arg(), 1))()
+        self.res = (ctypes.c_void_p * max(f.sz_res(), 1))()
+        self._iw = np.zeros(max(f.sz_iw(), 1), dtype=np.int64)
+        self._w = np.zeros(max(f.sz_w(), 1), dtype=np.float64)
+        self.iw = self._iw.ctypes.data_as(ctypes.POINTER(ctypes.c_longlong))
+        self.w = self._w.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+
+
 class CompiledFunction:
     """A CasADi function compiled to C, called on numpy arrays.
 
@@ -126,7 +141,8 @@ class CompiledFunction:
     function's output shapes; ``out`` may give preallocated arrays (any shape
     with the right number of elements, C- or F-contiguous as the layout
     requires: column-major order of the CasADi matrix) that are written in
-    place.
+    place. Several threads may call one compiled function at once: each has
+    its own :class:`CallMemory` (the compiled code runs without the GIL).
     """
 
     def __init__(self, f: ca.Function, *, flags: tuple[str, ...] = DEFAULT_FLAGS, compile: bool = True):
@@ -214,11 +230,15 @@ class CompiledFunction:
             ctypes.c_int,
         ]
         self._fn = fn
-        f = self.f
-        self._arg = (ctypes.c_void_p * max(f.sz_arg(), 1))()
-        self._res = (ctypes.c_void_p * max(f.sz_res(), 1))()
-        self._iw = np.zeros(max(f.sz_iw(), 1), dtype=np.int64)
-        self._w = np.zeros(max(f.sz_w(), 1), dtype=np.float64)
+        self._memory = threading.local()
+
+    def _thread_memory(self) -> CallMemory:
+        """This thread's argument and result pointers and work vectors: the compiled code runs without the
+        GIL (ctypes releases it), so two threads calling one function must not share them."""
+        mem = getattr(self._memory, "m", None)
+        if mem is None:
+            mem = self._memory.m = CallMemory(self.f)
+        return mem
 
     # ------------------------------------------------------------------ call
     def __call__(self, *args, out=None) -> list[np.ndarray]:
@@ -250,17 +270,12 @@ class CompiledFunction:
                     -1, order="F"
                 )  # memory order = column-major data
         else:
+            mem = self._thread_memory()
             for i, v in enumerate(flat):
-                self._arg[i] = v.ctypes.data
+                mem.arg[i] = v.ctypes.data
             for i, o in enumerate(out):
-                self._res[i] = o.ctypes.data
-            flag = self._fn(
-                self._arg,
-                self._res,
-                self._iw.ctypes.data_as(ctypes.POINTER(ctypes.c_longlong)),
-                self._w.ctypes.data_as(ctypes.POINTER(ctypes.c_double)),
-                0,
-            )
+                mem.res[i] = o.ctypes.data
+            flag = self._fn(mem.arg, mem.res, mem.iw, mem.w, 0)
             if flag != 0:
                 raise WorkbenchError(f"compiled {self.name} returned error flag {flag}")
         if shaped:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import threading
 
 import casadi as ca
 import numpy as np
@@ -51,3 +52,31 @@ def test_compiled_interpolation_equals_the_virtual_machine(lookup_mode, ndim, tm
     assert compiled.compiled
     vm = np.asarray(f(x))
     np.testing.assert_allclose(compiled(x)[0], vm, rtol=1e-14, atol=1e-14)
+
+
+def test_two_threads_calling_one_compiled_function_get_their_own_results():
+    """The compiled code runs without the GIL, so each thread needs its own work vectors (a Dask worker with
+    several threads runs sweep points this way): every call equals the virtual machine's."""
+    xs, ks = ca.SX.sym("x", 8), ca.SX.sym("k")
+    step = ca.Function("step", [xs, ks], [xs + 1e-4 * ca.sin(ks * xs[::-1]) * ca.cos(xs)])
+    heavy = step.mapaccum("steps", 20000)  # a loop in C; its states pass through the work vector
+    x, k = ca.MX.sym("x", 8), ca.MX.sym("k")
+    f = ca.Function("heavy", [x, k], [heavy(x, k)[:, -1]])
+    compiled = CompiledFunction(f)
+    assert compiled.compiled
+    rng = np.random.default_rng(3)
+    inputs = [(rng.standard_normal(8), float(rng.uniform(0.5, 3.0))) for _ in range(24)]
+    expected = [np.asarray(f(x0, k0)).ravel() for x0, k0 in inputs]
+    got: dict[int, np.ndarray] = {}
+
+    def calls(first: int) -> None:
+        for i in range(first, len(inputs), 2):
+            got[i] = compiled(*inputs[i])[0].ravel()
+
+    threads = [threading.Thread(target=calls, args=(first,)) for first in (0, 1)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for i, want in enumerate(expected):
+        np.testing.assert_allclose(got[i], want, rtol=1e-12, atol=1e-15, err_msg=f"call {i}")

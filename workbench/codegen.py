@@ -73,15 +73,26 @@ static void casadi_interpn_1d(casadi_real* res, const casadi_real* grid, const c
 """
 
 
+LOW = "casadi_int casadi_low(casadi_real x,"
+"""The start of the definition of CasADi's grid look-up (the interval of x on a grid)."""
+
+LOW_INLINED = "#if defined(__GNUC__)\n__attribute__((always_inline))\n#endif\nstatic inline " + LOW
+"""The same definition, inlined at every call (forced where the compiler speaks GNU C: gcc, clang): each call
+site's grid and look-up mode are constants there, so the compiler drops the ``switch`` over the modes and
+folds the uniform grid's start and step (measured: the start-up's compiled period function 7 % faster, every
+recorded channel bit-identical, docs/performance.md)."""
+
 SOURCE_STEPS = (
-    "specialise_source v1 " + hashlib.sha256((INTERPN_1D.pattern + INTERPN_1D_BODY).encode()).hexdigest()[:16]
+    "specialise_source v2 "
+    + hashlib.sha256((INTERPN_1D.pattern + INTERPN_1D_BODY + LOW_INLINED).encode()).hexdigest()[:16]
 )
 """What is done to the generated C before compiling (part of the cache key: a change of the pattern or the body
 rebuilds by itself; bump the version when :func:`specialise_source` changes otherwise)."""
 
 
 def specialise_source(source: str) -> str:
-    """Generated C with CasADi's generic interpolation replaced where the table is one-dimensional.
+    """Generated C with CasADi's generic interpolation replaced where the table is one-dimensional,
+    and its grid look-up ``casadi_low`` inlined where it is called (:data:`LOW_INLINED`).
 
     ``casadi_interpn`` serves any dimension and number of outputs: per call it clears the result,
     walks the 2^n corners with index arithmetic and flips a corner counter. For a 1-D table (the
@@ -91,6 +102,8 @@ def specialise_source(source: str) -> str:
     results are unchanged (tests/workbench/test_codegen.py compares both against CasADi's
     virtual machine). Other calls, and sources without them, are returned unchanged.
     """
+    if source.count(LOW) == 1:
+        source = source.replace(LOW, LOW_INLINED)
     if not INTERPN_1D.search(source):
         return source
     start = source.find("void casadi_interpn(")

@@ -48,6 +48,7 @@ def test_compiled_interpolation_equals_the_virtual_machine(lookup_mode, ndim, tm
     source = (tmp_path / "tables.c").read_text()
     specialised = specialise_source(source)
     assert ("casadi_interpn_1d(res[0]" in specialised) == (ndim == 1)  # only 1-D tables are specialised
+    assert "static inline casadi_int casadi_low(" in specialised  # the look-up inlined for every table
     compiled = CompiledFunction(f)
     assert compiled.compiled
     vm = np.asarray(f(x))

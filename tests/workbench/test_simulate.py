@@ -190,6 +190,31 @@ def test_a_non_finite_output_is_an_error_naming_channel_and_time(solver):
     np.testing.assert_allclose(part["d.y"], np.sqrt(1.005 - part.t), atol=1e-6)
 
 
+class Huge(Block):
+    """Outputs a = b = 1e308 (their sum overflows: finite values), c = 0 until t = 1 s, then +inf."""
+
+    def states(self):
+        return [Variable("x", "1", 0.0)]
+
+    def outputs(self):
+        return [Port("a", "1"), Port("b", "1"), Port("c", "1")]
+
+    def equations(self, s):
+        big = 1e308 + 0 * s.x["x"]
+        return Equations(ode={"x": 0.0}, out={"a": big, "b": big, "c": ca.if_else(s.t > 1.0, ca.inf, 0.0)})
+
+
+@pytest.mark.parametrize("solver", ["rk4", "cvodes"])
+def test_finite_outputs_whose_sum_overflows_are_kept_and_an_infinity_is_found(solver):
+    """The record checks a block's sum first (a NaN or an infinity anywhere makes it non-finite), then every
+    value: an overflowing sum of finite values is no failure, the first infinite value still is."""
+    with pytest.raises(SolverError) as e:
+        simulate(System([Huge("h")]), 2.0, 100.0, solver=solver)
+    assert "output 'h.c' is not finite" in str(e.value) and "t = 1.01 s" in str(e.value)
+    part = e.value.partial
+    assert part.t[-1] == pytest.approx(1.0) and np.all(part["h.a"] == 1e308) and np.all(part["h.c"] == 0.0)
+
+
 def test_a_non_finite_output_may_be_kept_with_a_warning():
     with pytest.warns(UserWarning, match="'d.y' is not finite"):
         res = simulate(System([RunsDry("d")]), 2.0, 100.0, solver="rk4", nonfinite="warn")

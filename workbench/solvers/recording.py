@@ -298,10 +298,11 @@ class Recorder:
         return self.sink.buffer(k, m)
 
     def write(self, k: int, block: np.ndarray) -> None:
-        """Copy rows k … k+len(block)−1 in and commit them."""
+        """Copy rows k … k+len(block)−1 in and commit them (checked on ``block`` itself, which is
+        contiguous where the buffer's rows are strided)."""
         m = len(block)
         self.buffer(k, m)[...] = block
-        self.commit(k, m)
+        self._commit(k, m, block)
 
     def commit(self, k: int, m: int) -> None:
         """Rows k … k+m−1 of the buffer are final: check them, record them.
@@ -311,12 +312,22 @@ class Recorder:
         RunFailure
             With ``nonfinite="error"``, at the first NaN or infinite value; the rows before it are kept.
         """
+        self._commit(k, m, None)
+
+    def _commit(self, k: int, m: int, values: np.ndarray | None) -> None:
+        """:meth:`commit`, the check done on ``values`` where they are the rows' numbers in the rows' type (a
+        float32 record can overflow to inf where the float64 values did not)."""
         if k != self.done:
             raise RuntimeError(f"rows must be committed in order: got row {k}, expected {self.done}")
         if m <= 0:
             return
         rows = self.sink.buffer(k, m)
-        if self.first_bad is None:
+        probe = values if values is not None and values.dtype == rows.dtype else rows
+        # a NaN or an infinity anywhere makes the sum non-finite (finite values that overflow it only cost
+        # the exact check): summing is several times cheaper than testing every value
+        with np.errstate(invalid="ignore", over="ignore"):
+            total = np.sum(probe) if self.first_bad is None else 0.0
+        if not np.isfinite(total):
             bad = ~np.isfinite(rows)
             if bad.any():
                 r = int(np.argmax(bad.any(axis=1)))

@@ -68,3 +68,21 @@ def test_divergence_is_reported_with_the_partial_result():
         simulate(System([Unstable("u")]), 2.0, 100.0, solver=RK4(chunk=10, compile=False))
     assert 0.4 < e.value.t_reached < 0.6  # x = 1/sqrt(1 - 2t) escapes at t = 0.5 s
     assert e.value.partial.t[-1] == pytest.approx(e.value.t_reached)
+
+
+def test_the_steps_continuous_extension_is_exact_for_a_quadratic_rate():
+    """For dx/dt = f(t) the extension is a quadrature of f on the stage times: exact up to degree 2 (a cubic
+    x), not for a cubic rate; at theta = 1 it is the step itself."""
+    from workbench.solvers.fixed_step import rk4_dense, rk4_stages
+
+    h, t0, x0 = 0.3, 0.7, 1.25
+    for rate, exact, is_exact in (
+        (lambda t: 2.0 - 3.0 * t + 1.5 * t**2, lambda t: 2.0 * t - 1.5 * t**2 + 0.5 * t**3, True),
+        (lambda t: t**3, lambda t: t**4 / 4, False),
+    ):
+        x1, stages = rk4_stages(lambda t, x, f=rate: f(t), t0, x0, h, rate(t0))
+        for theta in (0.2, 0.5, 0.9):
+            got = rk4_dense(x0, h, stages, theta)
+            want = x0 + exact(t0 + theta * h) - exact(t0)
+            assert (abs(got - want) < 1e-14) == is_exact, (theta, got, want)
+        assert abs(rk4_dense(x0, h, stages, 1.0) - x1) < 1e-15

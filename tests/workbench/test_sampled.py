@@ -115,3 +115,62 @@ def test_an_inner_chunk_does_not_apply_and_is_refused():
     with pytest.raises(InputError) as e:
         Sampled(rate=1e3, inner=CVODES(chunk=10))
     assert e.value.field == "inner.chunk"
+
+
+# ------------------------------------------------------------------------------------------ dense output
+def two_inertia_loop():
+    """A speed loop on a motor inertia that drives a load through a shaft (a 200 Hz mode), its reference a
+    ramp block: a sampled system without external inputs."""
+    from workbench.components.mechanics import SpringDamper
+    from workbench.control.references import SpeedRamp
+
+    j1, j2 = 0.02, 0.05
+    c = (2 * np.pi * 200.0) ** 2 / (1 / j1 + 1 / j2)
+    blocks = [
+        Inertia("motor", j1, angle_scale=10.0, speed_scale=100.0),
+        SpringDamper("shaft", c, 2.0),
+        Inertia("load", j2, angle_scale=10.0, speed_scale=100.0),
+        SpeedRamp("ref", 4000.0, W_REF),
+        SpeedPI("ctrl", 2.0, 40.0, torque_max=1e3, digital=True),
+        SampleHold("hold", "N m"),
+        TorqueActuator("drive"),
+    ]
+    conns = [
+        ("ref.speed", "ctrl.reference"),
+        ("motor.speed", "ctrl.speed"),
+        ("drive.flange", "motor.flange"),
+        ("motor.flange", "shaft.a"),
+        ("shaft.b", "load.flange"),
+    ] + hold_connections("ctrl.torque", "hold", "drive.torque_ref")
+    return System(blocks, conns)
+
+
+def test_dense_output_converges_at_fourth_order_to_the_reference_loop():
+    """Steps per control period independent of the 8 outputs per period: against the tight CVODES loop the
+    error at every output (all but the period's last between steps) falls about 16-fold when h halves."""
+    sys_, t_end, fs = two_inertia_loop(), 0.05, 8 * FC
+    ref = simulate(sys_, t_end, fs, solver=Sampled(rate=FC, inner=CVODES(rtol=1e-12, atol=1e-12)))
+    errors = {}
+    for steps in (3, 6):
+        run = simulate(
+            sys_, t_end, fs, solver=Sampled(rate=FC, inner=RK4(max_step=1 / (FC * steps), dense_output=True))
+        )
+        assert run.meta["solver"]["inner"]["steps_per_period"] == steps
+        assert run.meta["stats"]["steps"] == steps * 50
+        errors[steps] = max(float(np.max(np.abs(run[ch] - ref[ch]))) for ch in ("shaft.torque", "load.speed"))
+    scale = float(np.max(np.abs(ref["shaft.torque"])))
+    assert errors[3] < 1e-3 * scale
+    assert errors[3] / errors[6] > 10.0, errors  # fourth order: 16; a wrong extension gives 2 to 8
+
+
+def test_dense_output_where_it_does_not_apply_is_refused():
+    with pytest.raises(InputError) as e:
+        RK4(substeps=2, dense_output=True)
+    assert e.value.field == "substeps"
+    with pytest.raises(InputError) as e:
+        simulate(System([Inertia("b", 1.0)]), 0.01, 1e3, solver=RK4(dense_output=True))
+    assert e.value.field == "dense_output" and "sampled run" in e.value.message
+    with pytest.raises(InputError) as e:  # the speed loop's reference is an external input
+        simulate(speed_loop(), 0.01, FS, solver=Sampled(rate=FC, inner=RK4(max_step=3e-4, dense_output=True)),
+                 inputs={"ctrl.reference": W_REF})  # fmt: skip
+    assert e.value.field == "inner.dense_output" and "ctrl.reference" in e.value.message

@@ -28,6 +28,7 @@ import casadi as ca
 import numpy as np
 
 from workbench.codegen import CompiledFunction
+from workbench.errors import InputError
 from workbench.solvers.base import BackendOptions, RunSetup, evaluate_without_states, positive, whole
 from workbench.solvers.recording import Recorder, RunFailure
 from workbench.system import System
@@ -48,6 +49,13 @@ class RK4(BackendOptions):
         Output samples per compiled call.
     compile : bool
         Generate and compile C (False: CasADi's virtual machine, for checks).
+    dense_output : bool
+        Inside a sampled run only (``Sampled(inner=RK4(..., dense_output=True))``): the steps are set per
+        control period (the fewest whole steps with h <= ``max_step``), not per output sample, and the
+        outputs between steps come from each step's continuous extension (third order,
+        :func:`rk4_dense`). An approximation beside the steps' own: measure its error against a tight
+        reference (docs/performance.md does for the start-up). Not with ``substeps``; refused by the
+        continuous ``rk4`` backend and in sampled runs with external inputs.
     """
 
     name = "rk4"
@@ -55,12 +63,35 @@ class RK4(BackendOptions):
     substeps: int | None = None
     chunk: int = 8000
     compile: bool = True
+    dense_output: bool = False
 
     def __post_init__(self):
         positive("max_step", self.max_step, allow_inf=True)
         if self.substeps is not None:
             whole("substeps", self.substeps)
         whole("chunk", self.chunk)
+        if not isinstance(self.dense_output, bool):
+            raise InputError("dense_output", f"expected True or False, got {self.dense_output!r}")
+        if self.dense_output and self.substeps is not None:
+            raise InputError(
+                "substeps",
+                "does not apply with dense_output (its steps are per control period, not per output sample); "
+                "set max_step instead",
+            )
+
+    def steps_per_period(self, Ts: float) -> int:
+        """RK4 steps per control period of ``Ts`` s with ``dense_output``: the fewest with h <= max_step."""
+        if not math.isfinite(self.max_step):
+            return 1
+        return max(1, math.ceil(Ts / self.max_step - 1e-9))
+
+    def check_setup(self, setup: RunSetup) -> None:
+        if self.dense_output:
+            raise InputError(
+                "dense_output",
+                "applies inside a sampled run only (Sampled(inner=RK4(..., dense_output=True))); the rk4 "
+                "backend steps per output sample: set max_step or substeps",
+            )
 
     def steps_per_sample(self, fs: float) -> int:
         """RK4 steps per output sample at the output rate ``fs`` (Hz)."""
@@ -94,11 +125,29 @@ def rk4_steps(f: ca.Function, t0, x, p, u, h: float, n: int, mask=None, k1=None)
     for i in range(n):
         ti = t0 + i * h
         k1 = g(ti, x) if i or first is None else (first if mask is None else mask * first)
-        k2 = g(ti + h / 2, x + h / 2 * k1)
-        k3 = g(ti + h / 2, x + h / 2 * k2)
-        k4 = g(ti + h, x + h * k3)
-        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        x, _ = rk4_stages(g, ti, x, h, k1)
     return x
+
+
+def rk4_stages(g, t, x, h: float, k1):
+    """One classical RK4 step of ``dx/dt = g(t, x)`` from (t, x) with its first stage ``k1`` = g(t, x) given;
+    returns the new state and the four stages (k1, k2, k3, k4), for :func:`rk4_dense`."""
+    k2 = g(t + h / 2, x + h / 2 * k1)
+    k3 = g(t + h / 2, x + h / 2 * k2)
+    k4 = g(t + h, x + h * k3)
+    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), (k1, k2, k3, k4)
+
+
+def rk4_dense(x, h: float, stages, theta: float):
+    """The state at t + θ h (0 < θ < 1) inside an RK4 step from (t, x), by the step's own continuous
+    extension (Hairer, Nørsett & Wanner, Solving ODEs I, II.6: third order, no further evaluation):
+    x + h (b1 k1 + b2 (k2 + k3) + b4 k4), b1 = θ − 3θ²/2 + 2θ³/3, b2 = θ² − 2θ³/3, b4 = −θ²/2 + 2θ³/3
+    (at θ = 1 the step's weights 1/6, 1/3, 1/6)."""
+    k1, k2, k3, k4 = stages
+    b1 = theta - 1.5 * theta**2 + 2.0 / 3.0 * theta**3
+    b2 = theta**2 - 2.0 / 3.0 * theta**3
+    b4 = -0.5 * theta**2 + 2.0 / 3.0 * theta**3
+    return x + h * (b1 * k1 + b2 * (k2 + k3) + b4 * k4)
 
 
 def expanded(f: ca.Function) -> ca.Function:

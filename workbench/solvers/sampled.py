@@ -16,7 +16,11 @@ sampled:
 
 With ``inner=RK4(...)`` (default) the plant is integrated by compiled
 fixed-step RK4, controller and plant step composed into one function and
-accumulated over many control periods. With ``inner=CVODES(...)`` or
+accumulated over many control periods; with ``RK4(..., dense_output=True)``
+the steps are set per control period instead of per output sample and the
+outputs between them come from each step's continuous extension
+(:func:`dense_period_function`; its error on the start-up is in
+docs/performance.md). With ``inner=CVODES(...)`` or
 ``IDAS(...)`` it is the slow reference the fast path is tested against: a
 Python loop of one adaptive integrator call per control period.
 """
@@ -31,7 +35,7 @@ import numpy as np
 from workbench.codegen import CompiledFunction
 from workbench.errors import InputError
 from workbench.solvers.base import BackendOptions, RunSetup, positive, whole
-from workbench.solvers.fixed_step import RK4, ode_functions, rk4_steps
+from workbench.solvers.fixed_step import RK4, ode_functions, rk4_dense, rk4_stages, rk4_steps
 from workbench.solvers.recording import Recorder, RunFailure
 from workbench.solvers.sundials import CVODES, IDAS, AdaptiveOptions, integrator
 from workbench.system import System
@@ -85,7 +89,13 @@ class Sampled(BackendOptions):
         whole("periods_per_call", self.periods_per_call)
 
     def record_at(self, fs: float) -> dict:
-        inner = self.inner.record_at(fs) if isinstance(self.inner, RK4) else self.inner.record()
+        if isinstance(self.inner, RK4) and self.inner.dense_output:
+            n = self.inner.steps_per_period(1.0 / self.rate)
+            inner = self.inner.record() | {"step_s": 1.0 / (self.rate * n), "steps_per_period": n}
+        elif isinstance(self.inner, RK4):
+            inner = self.inner.record_at(fs)
+        else:
+            inner = self.inner.record()
         return {
             "solver": "sampled",
             "rate_Hz": self.rate,
@@ -112,6 +122,15 @@ class Sampled(BackendOptions):
 
     def check_setup(self, setup: RunSetup) -> None:
         self.outputs_per_period(setup)
+        if isinstance(self.inner, RK4) and self.inner.dense_output:
+            external = SampledLayout(setup.system).iu_ext
+            if external:
+                names = ", ".join(setup.system.u_names[i] for i in external)
+                raise InputError(
+                    "inner.dense_output",
+                    f"needs a sampled run without external inputs (they are held per output sample, which a "
+                    f"step may straddle); this run has {names}: leave dense_output off",
+                )
 
     def outputs_per_period(self, setup: RunSetup) -> int:
         """Output samples per control period (checked: a whole number, at most :data:`MAX_OUTPUTS_PER_PERIOD`,
@@ -278,6 +297,78 @@ def period_function(
     )
 
 
+def dense_period_function(
+    system: System, lay: SampledLayout, Ts: float, m: int, steps: int, delay: int, y_index: list[int] | None = None
+) -> ca.Function:
+    """One control period as :func:`period_function`, with ``steps`` RK4 steps of h = T_s / steps over the
+    period and the m outputs at their instants t_k + (1..m) T_s / m from the steps' continuous extension
+    (:func:`~workbench.solvers.fixed_step.rk4_dense`), so the step need not divide the output interval.
+
+    An output instant at a step's end takes that step's state (and, inside the period, its outputs share
+    the next step's first stage); the last one is the period's end, where the controller's states take
+    their step. Needs a system without external inputs (they are held per output sample, which a step
+    may straddle): :meth:`Sampled.check_setup` refuses it before the run.
+    """
+    f, y, commands = sampled_functions(system, lay, y_index)
+    f_plant = plant_rhs(f, lay)
+    nx, nh, ne, npar = len(system.x_names), len(lay.holds), len(lay.iu_ext), len(system.p_names)
+    if ne:
+        raise InputError("inner.dense_output", "needs a sampled run without external inputs")
+    X, Pend, Tk, P = ca.MX.sym("x", nx), ca.MX.sym("pending", nh), ca.MX.sym("t_k"), ca.MX.sym("p", npar)
+    Uext = ca.MX.sym("U_ext", external_rows(ne), m)
+    mask = ca.DM(lay.mask)
+    u0 = lay.u_full([], Pend)
+    cmd = commands(Tk, X, P, u0)
+    f0 = f(Tk, X, P, u0)
+    x_step = X + Ts * (1 - mask) * f0
+    held = Pend if delay == 1 else cmd
+    u = lay.u_full([], held)
+    h = Ts / steps
+
+    def g(t, xx):
+        return f_plant(t, xx, P, u)
+
+    fy = None
+    if f_plant.is_a("SXFunction") and y.is_a("SXFunction"):
+        args = f_plant.sx_in()
+        fy = ca.Function("f_and_y", args, [*f_plant.call(args), *y.call(args)], {"cse": True})
+    # with delay 1 the plant sees the holds' current values, as the controller's f(t_k) did: its first stage
+    k1 = mask * f0 if delay == 1 else g(Tk, X)
+    xs: list = [None] * m
+    ys: list = [None] * m
+    x = X
+    for i in range(steps):
+        x_next, stages = rk4_stages(g, Tk + i * h, x, h, k1)
+        k1 = None
+        for j in range(m):
+            at = (j + 1) * steps  # output j's instant in units of T_s / (m steps); step i spans (i m, (i + 1) m]
+            if not i * m < at <= (i + 1) * m:
+                continue
+            t_j = Tk + (j + 1) * (Ts / m)
+            if j == m - 1:
+                xs[j] = mask * x_next + (1 - mask) * x_step  # the controller's states step at the period's end
+                ys[j] = y(t_j, xs[j], P, u)
+            elif at == (i + 1) * m:
+                xs[j] = x_next
+                if fy is not None:
+                    k1, ys[j] = fy(t_j, x_next, P, u)
+                else:
+                    ys[j] = y(t_j, x_next, P, u)
+            else:
+                xs[j] = rk4_dense(x, h, stages, (at - i * m) / m)
+                ys[j] = y(t_j, xs[j], P, u)
+        if k1 is None and i + 1 < steps:
+            k1 = g(Tk + (i + 1) * h, x_next)
+        x = x_next
+    return ca.Function(
+        "control_period",
+        [X, Pend, Tk, P, Uext],
+        [xs[-1], cmd, ca.horzcat(*xs), ca.horzcat(*ys)],
+        ["x", "pending", "t_k", "p", "U_ext"],
+        ["x_next", "pending_next", "X", "Y"],
+    )
+
+
 def external_rows(n: int) -> int:
     """Rows of the external-input argument of a compiled run: at least one (CasADi's mapaccum over an empty
     0 × m argument is some 30 times slower to build; the padding row is unused)."""
@@ -294,12 +385,29 @@ def _run_compiled(opts: Sampled, lay: SampledLayout, setup: RunSetup, rec: Recor
     fs, Ts = setup.fs, 1.0 / opts.rate
     inner = opts.inner
     assert isinstance(inner, RK4)
-    sub = inner.steps_per_sample(fs)
+    dense = inner.dense_output
+    sub = inner.steps_per_period(Ts) if dense else inner.steps_per_sample(fs)  # steps per period, resp. per sample
+    steps = (setup.n_out - 1) // m * sub if dense else (setup.n_out - 1) * sub
     npc, y_index = opts.periods_per_call, tuple(setup.y_index)
-    key = ("sampled", tuple(lay.ix_digital), tuple(lay.holds), Ts, m, sub, inner.compile, opts.delay, npc, y_index)
+    key = (
+        "sampled",
+        tuple(lay.ix_digital),
+        tuple(lay.holds),
+        Ts,
+        m,
+        sub,
+        dense,
+        inner.compile,
+        opts.delay,
+        npc,
+        y_index,
+    )
 
     def build():
-        period = period_function(system, lay, Ts, m, sub, opts.delay, list(y_index))
+        if dense:
+            period = dense_period_function(system, lay, Ts, m, sub, opts.delay, list(y_index))
+        else:
+            period = period_function(system, lay, Ts, m, sub, opts.delay, list(y_index))
         acc = period.mapaccum("control_periods", npc, 2)
         nx, nh, npar, ne = len(system.x_names), len(lay.holds), len(system.p_names), external_rows(len(lay.iu_ext))
         X0, P0 = ca.MX.sym("x0", nx), ca.MX.sym("pending0", nh)
@@ -328,10 +436,12 @@ def _run_compiled(opts: Sampled, lay: SampledLayout, setup: RunSetup, rec: Recor
         xn, pn = np.empty(len(x)), np.empty(len(pending))
         stepper(x, pending, tk, p, Uc, out=[xn, pn, Xbuf, Ybuf])
         Xc = Xbuf.reshape((len(x), -1), order="F")[:, : n * m]
-        bad = ~np.all(np.isfinite(Xc), axis=0)
-        good = int(np.argmax(bad)) if bad.any() else n * m
+        with np.errstate(invalid="ignore", over="ignore"):
+            finite = np.isfinite(np.sum(Xc))  # a NaN or inf anywhere makes the sum non-finite (Recorder.commit)
+        bad = None if finite else ~np.all(np.isfinite(Xc), axis=0)
+        good = n * m if bad is None or not bad.any() else int(np.argmax(bad))
         rec.write(cols.start, Ybuf[:good])
-        if bad.any():
+        if good < n * m:
             kept = cols.start + good
             raise RunFailure(f"sampled RK4 run produced non-finite states at t = {setup.time(kept):.6g} s", kept)
         x, pending = xn, pn  # (after a last, partly padded call these are not used)
@@ -340,8 +450,8 @@ def _run_compiled(opts: Sampled, lay: SampledLayout, setup: RunSetup, rec: Recor
             progress(setup.time(k * m), setup.t_end)
     return {
         "control_periods": n_periods,
-        "steps": (setup.n_out - 1) * sub,
-        "rhs_evaluations": 4 * (setup.n_out - 1) * sub,
+        "steps": steps,
+        "rhs_evaluations": 4 * steps,
         "integrator_calls": -(-n_periods // npc),
         "compiled": stepper.compiled,
     }

@@ -264,9 +264,12 @@ class Recorder:
         self.names = [s.y_names[j] for j in setup.y_index]
         ny = len(self.names)
         col = {n: i for i, n in enumerate(self.names)}
-        self.clamp_cols = [(n, col[n]) for n in s.clamp_outputs if n in col]
-        self.clamp_count = {n: 0 for n, _ in self.clamp_cols}
-        self.clamp_max = {n: 0.0 for n, _ in self.clamp_cols}
+        self.clamp_names = [n for n in s.clamp_outputs if n in col]
+        self.clamp_cols = np.array([col[n] for n in self.clamp_names], dtype=np.intp)
+        self.clamp_count = np.zeros(len(self.clamp_names), dtype=np.int64)
+        """Samples at which each clamp monitor was > 0."""
+        self.clamp_max = np.zeros(len(self.clamp_names))
+        """Each clamp monitor's largest value (a block's maximum counts only where it is a number)."""
         self.first_bad: tuple[int, str] | None = None
         self.sink: MemorySink | StreamSink
         if recording is None:
@@ -343,10 +346,11 @@ class Recorder:
         if m <= 0:
             return
         t0 = time.perf_counter()
-        for n, c in self.clamp_cols:
-            v = rows[:m, c]
-            self.clamp_count[n] += int(np.count_nonzero(v > 0.0))
-            self.clamp_max[n] = max(self.clamp_max[n], float(np.max(v)))
+        if len(self.clamp_cols):  # all monitors at once: a Python loop of two reductions each cost more
+            v = rows[:m, self.clamp_cols]
+            self.clamp_count += np.count_nonzero(v > 0.0, axis=0)
+            top = np.max(v, axis=0)
+            self.clamp_max = np.where(top > self.clamp_max, top, self.clamp_max)  # NaN > x is False: kept
         self.sink.commit(k, m, self.setup.inputs(k, k + m))
         self.done = k + m
         self.record_s += time.perf_counter() - t0
@@ -355,8 +359,8 @@ class Recorder:
         """How long and how far each clamp monitor was active over ``n`` samples (see :func:`table_clamping`)."""
         dt = 1.0 / self.setup.fs
         return {
-            name: {"fraction": c / n, "duration_s": c * dt, "max": self.clamp_max[name]}
-            for name, c in self.clamp_count.items()
+            name: {"fraction": int(c) / n, "duration_s": int(c) * dt, "max": float(top)}
+            for name, c, top in zip(self.clamp_names, self.clamp_count, self.clamp_max)
             if c
         }
 

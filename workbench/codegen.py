@@ -27,6 +27,7 @@ import subprocess
 import tempfile
 import threading
 import warnings
+from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 
@@ -123,6 +124,81 @@ class CompileError(WorkbenchError):
     """The C compiler failed on generated code."""
 
 
+ACCUMULATION_STEPS = "accumulated in C v1"
+"""Tag of :func:`accumulation_source` in the cache key (bump it when the driver's text changes)."""
+
+
+@dataclass(frozen=True)
+class Accumulation:
+    """``n`` steps of ``step`` whose first ``n_accum`` outputs are fed back into its first ``n_accum`` inputs,
+    as CasADi's ``step.mapaccum(n, n_accum)`` does, but run by a loop in C that writes every step's other
+    outputs straight into the result (:func:`accumulation_source`)."""
+
+    step: ca.Function
+    n: int
+    n_accum: int
+
+
+def accumulation_source(name: str, acc: Accumulation, f: ca.Function) -> str:
+    """C of ``name``, a function with CasADi's calling convention and ``f``'s inputs and outputs, that runs
+    ``acc.step`` ``acc.n`` times (its C generated beside it).
+
+    ``f``'s layout: the first ``n_accum`` inputs are the start values and the first ``n_accum`` outputs
+    the values after the last step; every other input is either one block for all steps (the step's size)
+    or the steps' blocks side by side (n times its size), every other output the steps' blocks side by
+    side. CasADi's nested ``mapaccum`` copies each step's outputs from level to level (a tenth of the
+    start-up's compiled time, docs/performance.md); the loop writes them once, where they belong.
+
+    Raises
+    ------
+    WorkbenchError
+        ``f`` does not have that layout, or its work vectors are smaller than the step's.
+    """
+    step, n, k = acc.step, acc.n, acc.n_accum
+    bad = f.n_in() != step.n_in() or f.n_out() != step.n_out() or not 0 < k <= min(f.n_in(), f.n_out())
+    bad = bad or f.sz_w() < step.sz_w() or f.sz_iw() < step.sz_iw()
+    per_step_in = [f.nnz_in(i) == n * step.nnz_in(i) != step.nnz_in(i) for i in range(f.n_in())]
+    for i in range(f.n_in()):
+        bad = bad or (f.nnz_in(i) != step.nnz_in(i) and not per_step_in[i]) or (i < k and per_step_in[i])
+    for i in range(f.n_out()):
+        bad = bad or f.nnz_out(i) != (step.nnz_out(i) if i < k else n * step.nnz_out(i))
+    if bad:
+        raise WorkbenchError(f"{name}: not {n} accumulated steps of {step.name()} with {k} fed-back values")
+    offsets = np.concatenate([[0], np.cumsum([step.nnz_out(i) for i in range(k)])]).astype(int)
+    lines = [
+        "",
+        f"/* {name}: {n} steps of {step.name()}, its first {k} outputs fed back (workbench.codegen) */",
+        f"CASADI_SYMBOL_EXPORT int {name}(const casadi_real** arg, casadi_real** res, casadi_int* iw, "
+        "casadi_real* w, int mem) {",
+        f"  const casadi_real* a[{max(step.sz_arg(), 1)}];",
+        f"  casadi_real* r[{max(step.sz_res(), 1)}];",
+        f"  casadi_real acc[2][{max(int(offsets[-1]), 1)}];",
+        "  casadi_int i, j;",
+        f"  for (i = 0; i < {n}; ++i) {{",
+        "    casadi_real* now = acc[i & 1];",
+        "    casadi_real* next = acc[(i + 1) & 1];",
+    ]
+    for i in range(f.n_in()):
+        if i < k:
+            lines.append(f"    a[{i}] = i ? now + {offsets[i]} : arg[{i}];")
+        elif per_step_in[i]:
+            lines.append(f"    a[{i}] = arg[{i}] ? arg[{i}] + i * {step.nnz_in(i)} : 0;")
+        else:
+            lines.append(f"    a[{i}] = arg[{i}];")
+    for i in range(f.n_out()):
+        if i < k:
+            lines.append(f"    r[{i}] = next + {offsets[i]};")
+        else:
+            lines.append(f"    r[{i}] = res[{i}] ? res[{i}] + i * {step.nnz_out(i)} : 0;")
+    lines += [f"    if ({step.name()}(a, r, iw, w, 0)) return 1;", "  }"]
+    for i in range(k):
+        lines.append(
+            f"  if (res[{i}]) for (j = 0; j < {step.nnz_out(i)}; ++j) res[{i}][j] = acc[{n} & 1][{offsets[i]} + j];"
+        )
+    lines += ["  return 0;", "}", ""]
+    return "\n".join(lines)
+
+
 class CallMemory:
     """What one call of a compiled CasADi function writes besides its outputs: the argument and result
     pointer arrays and the integer and real work vectors (sizes from ``f.sz_arg()``, ``sz_res``, ``sz_iw``,
@@ -158,8 +234,18 @@ class CompiledFunction:
     its own :class:`CallMemory` (the compiled code runs without the GIL).
     """
 
-    def __init__(self, f: ca.Function, *, flags: tuple[str, ...] = DEFAULT_FLAGS, compile: bool = True):
+    def __init__(
+        self,
+        f: ca.Function,
+        *,
+        flags: tuple[str, ...] = DEFAULT_FLAGS,
+        compile: bool = True,
+        accumulate: Accumulation | None = None,
+    ):
         self.f = f
+        self.accumulate = accumulate
+        """Where given, the compiled code is this loop (:func:`accumulation_source`) and ``f`` (the same
+        steps by CasADi's ``mapaccum``) runs on the virtual machine only."""
         self.name = f.name()
         for i in range(f.n_in()):
             if not f.sparsity_in(i).is_dense():
@@ -197,6 +283,10 @@ class CompiledFunction:
         flags = usable_flags(compiler, tuple(flags))
         cache = CompileCache()
         build_flags = " ".join(flags) + " | link -shared -lm | " + SOURCE_STEPS
+        source = ""
+        if self.accumulate is not None:
+            source = accumulation_source(self.name, self.accumulate, self.f)  # checks the layout first
+            build_flags += f" | {ACCUMULATION_STEPS} {hashlib.sha256(source.encode()).hexdigest()[:16]}"
         key = cache_key(self.f.serialize(), build_flags, ca.CasadiMeta.version(), compiler_identity(compiler))
         stem = f"{self.name}_{key}"
 
@@ -205,10 +295,12 @@ class CompiledFunction:
             cwd = os.getcwd()
             try:
                 os.chdir(work)
-                self.f.generate(c_file.name, {"with_header": False})
+                (self.f if self.accumulate is None else self.accumulate.step).generate(
+                    c_file.name, {"with_header": False}
+                )
             finally:
                 os.chdir(cwd)
-            c_file.write_text(specialise_source(c_file.read_text()))
+            c_file.write_text(specialise_source(c_file.read_text()) + source)
             # Compile and link in two steps: linking with -ffast-math would add gcc's
             # crtfastmath.o, whose constructor sets flush-to-zero for the whole process
             # (subnormal numbers in numpy would become 0 once the library is loaded).

@@ -81,3 +81,51 @@ def test_two_threads_calling_one_compiled_function_get_their_own_results():
         t.join()
     for i, want in enumerate(expected):
         np.testing.assert_allclose(got[i], want, rtol=1e-12, atol=1e-15, err_msg=f"call {i}")
+
+
+def accumulated_steps(n: int):
+    """A step (x[2], s; t, p[3], u[1x2]) -> (x', s', X[2x2], Y[3x2]) and CasADi's mapaccum of n of them (t and u
+    per step, p one block for all): the reference of the loop in C."""
+    from workbench.codegen import Accumulation
+
+    x, s, t, p, u = ca.MX.sym("x", 2), ca.MX.sym("s"), ca.MX.sym("t"), ca.MX.sym("p", 3), ca.MX.sym("u", 1, 2)
+    x1 = ca.vertcat(x[0] + 0.1 * ca.sin(x[1] * p[0]) + u[0], x[1] * p[1] - 0.2 * x[0] * t + u[1])
+    s1 = s + ca.sumsqr(x1) * p[2]
+    X = ca.horzcat(x, x1)
+    Y = ca.vertcat(ca.horzcat(t, t), ca.horzcat(s, s1), u)
+    step = ca.Function("step", [x, s, t, p, u], [x1, s1, X, Y], ["x", "s", "t", "p", "u"], ["x1", "s1", "X", "Y"])
+    acc = step.mapaccum("steps", n, 2)
+    X0, S0, T, P, U = (
+        ca.MX.sym("x0", 2),
+        ca.MX.sym("s0"),
+        ca.MX.sym("T", 1, n),
+        ca.MX.sym("P", 3),
+        ca.MX.sym("U", 1, 2 * n),
+    )
+    xn, sn, Xs, Ys = acc(X0, S0, T, P, U)
+    run = ca.Function("run_steps", [X0, S0, T, P, U], [xn[:, -1], sn[:, -1], Xs, Ys])
+    return run, Accumulation(step, n, 2)
+
+
+def test_the_loop_in_c_equals_casadi_s_mapaccum():
+    """Every output of 37 steps (fed-back states, per-step and shared inputs) as CasADi's virtual machine
+    computes them through its nested mapaccum."""
+    run, acc = accumulated_steps(37)
+    compiled = CompiledFunction(run, accumulate=acc)
+    assert compiled.compiled
+    rng = np.random.default_rng(7)
+    args = [rng.uniform(-1, 1, 2), 0.3, rng.uniform(0, 1, (1, 37)), [0.9, 0.95, 0.01], rng.uniform(-0.1, 0.1, (1, 74))]
+    want = [np.asarray(v) for v in run(*args)]
+    for got, ref in zip(compiled(*args), want):
+        np.testing.assert_allclose(got, ref, rtol=1e-13, atol=1e-15)
+
+
+def test_a_loop_over_a_function_of_another_layout_is_refused():
+    from workbench.codegen import Accumulation, accumulation_source
+    from workbench.errors import WorkbenchError
+
+    run, acc = accumulated_steps(5)
+    with pytest.raises(WorkbenchError, match="not 6 accumulated steps"):
+        accumulation_source("run_steps", Accumulation(acc.step, 6, 2), run)
+    with pytest.raises(WorkbenchError, match="fed-back values"):
+        accumulation_source("run_steps", Accumulation(acc.step, 5, 3), run)

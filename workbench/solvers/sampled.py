@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from workbench.codegen import CompiledFunction
+from workbench.codegen import Accumulation, CompiledFunction
 from workbench.errors import InputError
 from workbench.solvers.base import BackendOptions, RunSetup, positive, whole
 from workbench.solvers.fixed_step import RK4, ode_functions, rk4_dense, rk4_stages, rk4_steps
@@ -408,14 +408,14 @@ def _run_compiled(opts: Sampled, lay: SampledLayout, setup: RunSetup, rec: Recor
             period = dense_period_function(system, lay, Ts, m, sub, opts.delay, list(y_index))
         else:
             period = period_function(system, lay, Ts, m, sub, opts.delay, list(y_index))
-        acc = period.mapaccum("control_periods", npc, 2)
+        acc = period.mapaccum("control_periods", npc, 2)  # the virtual machine's form; compiled: a loop in C
         nx, nh, npar, ne = len(system.x_names), len(lay.holds), len(system.p_names), external_rows(len(lay.iu_ext))
         X0, P0 = ca.MX.sym("x0", nx), ca.MX.sym("pending0", nh)
         Tk, P, Uc = ca.MX.sym("t_k", 1, npc), ca.MX.sym("p", npar), ca.MX.sym("U", ne, m * npc)
         xn, pn, Xs, Ys = acc(X0, P0, Tk, P, Uc)
         # mapaccum returns the accumulated outputs of every period; keep the last
         run = ca.Function("sampled_run", [X0, P0, Tk, P, Uc], [xn[:, -1], pn[:, -1], Xs, Ys])
-        return CompiledFunction(run, compile=inner.compile)
+        return CompiledFunction(run, compile=inner.compile, accumulate=Accumulation(period, npc, 2))
 
     stepper = system.cached(key, build)
     pending = _initial(setup, lay)

@@ -62,16 +62,18 @@ class Sampled(BackendOptions):
         period by period, so the inner option set's ``chunk`` does not apply
         and must stay at its default.
     periods_per_call : int
-        Control periods per compiled call (``inner=RK4``). Each call's states and outputs pass
-        through the nested accumulation's buffers; 400 periods of the start-up (2.2 MB) stay in
-        the cache where 1,600 (8.8 MB) did not: 10 % less time (docs/performance.md).
+        Control periods per compiled call (``inner=RK4``). The call's loop in C writes each period's
+        states and outputs straight into the call's buffers, so larger calls only save Python round
+        trips: the start-up's 7 s took 3 % less time with 1,600 periods (8.8 MB of buffers) than with
+        400 (docs/performance.md; with CasADi's nested mapaccum, which copied every period's outputs
+        from level to level, 400 had been 10 % faster than 1,600).
     """
 
     name = "sampled"
     rate: float = 0.0
     delay: int = 1
     inner: RK4 | CVODES | IDAS = field(default_factory=RK4)
-    periods_per_call: int = 400
+    periods_per_call: int = 1600
 
     def __post_init__(self):
         positive("rate", self.rate)

@@ -924,7 +924,8 @@ class System:
                 raise InputError(
                     name,
                     "is a build-time constant (it shaped the system when it was built); rebuild the "
-                    "system with the new value instead of overriding it at run time",
+                    "system with the new value instead of overriding it at run time"
+                    + (f" ({decl.doc})" if decl.doc else ""),
                 )
             p[index[name]] = decl.check(name, value)
         self.derived_values(p)  # a derived value outside its range is an error here, before any run

@@ -20,7 +20,11 @@ def _run(t_end=0.1):
     """Gear 1 turns at OMEGA, gear 2 (1e9 kg m^2) rolls with it, so the deflection stays put and the force is
     exactly C (OFFSET + TE sin(phi)), phi = z1 OMEGA t: a mean load C OFFSET with a mesh-frequency vibration."""
     sys_ = System(
-        [MotionTarget("g1", speed=OMEGA), GearPair("gp", GEO, flat_table(C), D=0.0), Inertia("g2", 1e9)],
+        [
+            MotionTarget("g1", speed=OMEGA),
+            GearPair("gp", GEO, flat_table(C), D=0.0, transmission_error=True),  # te1 given at run time
+            Inertia("g2", 1e9),
+        ],
         [("g1.flange", "gp.gear1"), ("gp.gear2", "g2.flange")],
     )
     w2 = -OMEGA * GEO.base_radius1 / GEO.base_radius2

@@ -250,3 +250,30 @@ def test_torque_pulses_deliver_their_angular_impulse():
         TorquePulse("h", [0.01, 0.0102], A, w)
     with pytest.raises(InputError, match="width"):
         TorquePulse("h", [0.01], A, 0.0)
+
+
+def test_a_transmission_error_path_is_built_only_where_asked_for():
+    """Without te1, te2 at build (and without transmission_error=True) the mesh has no s(phi) to pay for:
+    overriding te1 at run time is refused by name, with the way to build it."""
+    geo = helical_pair()
+
+    def pair(**kw):
+        return System(
+            [Inertia("g1", 0.002), GearPair("gp", geo, D=0.1, **kw), Fixed("out"), TorqueRamp("T", 20.0, 0.01)],
+            [("g1.flange", "gp.gear1"), ("gp.gear2", "out.flange"), ("T.flange", "g1.flange")],
+        )
+
+    plain = pair()
+    with pytest.raises(InputError) as e:
+        plain.parameters({"gp.mesh.te1": 1e-6})
+    assert e.value.field == "gp.mesh.te1" and "transmission_error=True" in e.value.message
+    built = pair(te1=1e-6)  # a transmission error at build: the path is there, te1 may change at run time
+    assert built.parameters({"gp.mesh.te1": 2e-6})[built.p_names.index("gp.mesh.te1")] == 2e-6
+    assert built.parameters()[built.p_names.index("gp.mesh.te1")] == 1e-6
+    assert pair(transmission_error=True).parameters({"gp.mesh.te2": 1e-6}) is not None
+    with pytest.raises(InputError) as e:
+        pair(te1=1e-6, transmission_error=False)
+    assert e.value.field == "gp.mesh.transmission_error"
+    with pytest.raises(InputError) as e:
+        pair(transmission_error="yes")
+    assert e.value.field == "gp.mesh.transmission_error"

@@ -143,9 +143,9 @@ class GearPair(Composite):
         geometry by ISO 6336-1 method B over ``loads_N``.
     loads_N : sequence of float
         Load axis (normal force per mesh, N) for the generated table.
-    D, backlash, scale, phase, own_load_key, energy_outputs
+    D, backlash, scale, phase, own_load_key, energy_outputs, te1, te2, transmission_error
         As :class:`~workbench.components.mesh.GearMesh` (backlash along the
-        normal line of action, m).
+        normal line of action, m; te1, te2 the transmission-error amplitudes, m).
     """
 
     def __init__(
@@ -162,6 +162,9 @@ class GearPair(Composite):
         own_load_key: bool = True,
         energy_outputs: bool = True,
         deflection_scale: float = 1e-6,
+        te1: float = 0.0,
+        te2: float = 0.0,
+        transmission_error: bool | None = None,
     ):
         super().__init__(name)
         check_external_pair(f"{name}.geometry", geometry)
@@ -180,6 +183,9 @@ class GearPair(Composite):
             backlash=backlash,
             energy_outputs=energy_outputs,
             deflection_scale=deflection_scale,
+            te1=te1,
+            te2=te2,
+            transmission_error=transmission_error,
         )
         self.housing = Fixed(f"{name}.housing")
 

@@ -20,6 +20,11 @@ deflection (measured: a run on absolute angles was 5 times faster and its mesh f
 
     δ_eff = δ + offset + s(φ),     s(φ) = te1 sin φ + te2 sin 2φ      (m)
 
+The path is built where a mesh has a transmission error when it is built (``te1`` or ``te2``
+not zero), or where ``transmission_error=True`` asks for it (to vary te1, te2 from zero at run
+time, in a sweep); elsewhere s(φ) = 0 costs nothing (its sine and cosine were a fifth of the
+start-up's compiled time, docs/performance.md) and overriding te1 or te2 is refused by name.
+
 Mesh phase φ (rad, one mesh period = 2π)::
 
     external: φ = z_1 (θ_1 − θ_c) + γ        internal: φ = −z_1 (θ_1 − θ_c) + γ
@@ -154,6 +159,10 @@ class GearMesh(Block):
         input (wire any signal, e.g. a machine torque through a gain).
     D, scale, backlash, offset, te1, te2 : float
         Defaults of the symbolic parameters (see module docstring).
+    transmission_error : bool, optional
+        Build the transmission-error path s(φ): True always, False never (te1 = te2 = 0 then),
+        None (default) where te1 or te2 is not zero. Without it te1 and te2 are build-time
+        constants.
     energy_outputs : bool
         Give ``elastic_energy`` and ``parametric_power`` (for energy
         balances). Costly for the own-load spring (an 8-point quadrature of
@@ -185,6 +194,7 @@ class GearMesh(Block):
         offset: float = 0.0,
         te1: float = 0.0,
         te2: float = 0.0,
+        transmission_error: bool | None = None,
         deflection_scale: float = 1e-6,
         energy_outputs: bool = True,
         line_angle: float | None = None,
@@ -198,6 +208,16 @@ class GearMesh(Block):
             raise InputError(f"{name}.D", f"damping factor must be >= 0, got {D!r}")
         if not is_positive(scale):
             raise InputError(f"{name}.scale", f"stiffness scale must be > 0, got {scale!r}")
+        if transmission_error is None:
+            transmission_error = te1 != 0.0 or te2 != 0.0
+        if not isinstance(transmission_error, bool):
+            raise InputError(f"{name}.transmission_error", f"expected True, False or None, got {transmission_error!r}")
+        if not transmission_error and (te1 != 0.0 or te2 != 0.0):
+            raise InputError(
+                f"{name}.transmission_error",
+                f"is False, but te1 = {te1!r} m, te2 = {te2!r} m give a transmission error: leave it at None or True",
+            )
+        self.transmission_error = transmission_error
         self.pair, self.table, self.own_load_key = pair, table, bool(own_load_key)
         if self.own_load_key:
             table.check_own_load_keying()
@@ -237,13 +257,30 @@ class GearMesh(Block):
         ]
 
     def parameters(self):
+        without = "" if self.transmission_error else "; not built: give the mesh transmission_error=True to vary it"
         return [
             Parameter("D", 0.05, "1", 0.0, 10.0, "damping factor"),
             Parameter("scale", 1.0, "1", 1e-6, 1e6, "factor on the stiffness table"),
             Parameter("backlash", 50e-6, "m", 0.0, 1.0, "backlash along the normal line of action"),
             Parameter("offset", 0.0, "m", -1e-2, 1e-2, "constant deflection offset (planet position errors)"),
-            Parameter("te1", 0.0, "m", -1e-3, 1e-3, "transmission-error path, 1st mesh harmonic amplitude"),
-            Parameter("te2", 0.0, "m", -1e-3, 1e-3, "transmission-error path, 2nd mesh harmonic amplitude"),
+            Parameter(
+                "te1",
+                0.0,
+                "m",
+                -1e-3,
+                1e-3,
+                f"transmission-error path, 1st mesh harmonic amplitude{without}",
+                build_time=not self.transmission_error,
+            ),  # fmt: skip
+            Parameter(
+                "te2",
+                0.0,
+                "m",
+                -1e-3,
+                1e-3,
+                f"transmission-error path, 2nd mesh harmonic amplitude{without}",
+                build_time=not self.transmission_error,
+            ),  # fmt: skip
             Parameter("phase", 0.0, "rad", doc="mesh phase offset of this mesh"),
         ]
 
@@ -336,12 +373,14 @@ class GearMesh(Block):
         phi_rate = dir1 * self.z_1 * w1
         # one sine and cosine (the compiler merges them into one sincos call), the second harmonic by the
         # double-angle identities: one library call per mesh and right-hand side instead of four (docs/performance.md)
-        sin1, cos1 = ca.sin(phi), ca.cos(phi)
-        sin2, cos2 = 2 * (sin1 * cos1), cos1 * cos1 - sin1 * sin1
-        s_te = p["te2"] * sin2 + p["te1"] * sin1  # in this order sin and cos are evaluated next to each other
-        s_te_rate = (p["te1"] * cos1 + 2 * p["te2"] * cos2) * phi_rate
-        delta = s.x["deflection"] + p["offset"] + s_te
-        delta_rate = d_kin_rate + s_te_rate
+        delta = s.x["deflection"] + p["offset"]
+        delta_rate = d_kin_rate
+        if self.transmission_error:
+            sin1, cos1 = ca.sin(phi), ca.cos(phi)
+            sin2, cos2 = 2 * (sin1 * cos1), cos1 * cos1 - sin1 * sin1
+            s_te = p["te2"] * sin2 + p["te1"] * sin1  # in this order sin and cos are evaluated next to each other
+            delta = delta + s_te
+            delta_rate = delta_rate + (p["te1"] * cos1 + 2 * p["te2"] * cos2) * phi_rate
 
         j = p["backlash"]
         drive, back = delta > 0, delta < -j

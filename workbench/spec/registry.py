@@ -169,9 +169,9 @@ def builtin_components() -> dict[str, Constructor]:
                 **SCALES,
                 **MESH_OPTIONS,
             },
-            extra=(*MESH_OPTIONS, "energy_outputs"),
+            extra=(*MESH_OPTIONS, "energy_outputs", "transmission_error"),
         ),
-        "GearMesh": Constructor(GearMesh, units={"deflection_scale": "m"}),
+        "GearMesh": Constructor(GearMesh, units={"deflection_scale": "m", "te1": "m", "te2": "m"}),
         "PlanetBearing": Constructor(PlanetBearing, units={"r_carrier": "m", "m_planet": "kg"}),
         # ---- machines, inverters, drives
         "PmsmEdq": Constructor(
@@ -199,7 +199,8 @@ def builtin_components() -> dict[str, Constructor]:
         "Shaft": Constructor(Shaft, units={"twist0": "rad", "twist_scale": "rad"}),
         "IdealGearPair": Constructor(IdealGearPair, units={"m_n": "m", "beta": "rad", "baumgarte": "1/s"}),
         "GearPair": Constructor(
-            GearPair, units={"loads_N": "N", "backlash": "m", "phase": "rad", "deflection_scale": "m"}
+            GearPair,
+            units={"loads_N": "N", "backlash": "m", "phase": "rad", "deflection_scale": "m", "te1": "m", "te2": "m"},
         ),
         "Differential": Constructor(Differential, units={"baumgarte": "1/s"}),
         "Drag": Constructor(Drag, units={"T_c": "N m", "c_v": "N m s/rad", "c_q": "N m s^2/rad^2", "w_eps": "rad/s"}),

@@ -1,8 +1,12 @@
 """Benchmark: the coupled 7 s start-up (dynamic gear, IM + PMSM drives, 16 kHz digital control, 80 kHz output).
 
 Prints, measured in this process:
-* wall time and real-time factor of the compiled fast path (sampled RK4),
-  and the process's peak memory;
+* wall time and real-time factor of the compiled fast path (sampled RK4, the
+  problem's own solver: h = 12.5 µs, a step per output sample), and of its
+  dense-output option (``RK4(max_step=T_s/3, dense_output=True)``: three steps
+  per control period, h = 20.8 µs, the outputs between them from each step's
+  continuous extension; ``--dense-steps N`` sets the steps, 0 skips it), and
+  the process's peak memory;
 * its error against a tight-tolerance reference (the slow reference loop:
   one CVODES call per control period, rtol = atol = 1e-9) over the first
   ``--ref-segment`` seconds (default 1 s, which includes the first crossing
@@ -23,9 +27,11 @@ time), ``ratio_vs_scipy`` and ``ratio_vs_reference`` (time per simulated
 second of the LSODA loop resp. the reference loop over that of the fast
 path), ``error_pct_of_oscillation`` (the carrier-torque error above, %) and
 ``peak_rss_GiB`` (the process's peak resident memory at the end), with the
-segments they were measured on.
+segments they were measured on; under ``dense_output`` the same four numbers
+for the dense-output option.
 
-    python tests/benchmarks/bench_startup_coupled.py [--t-end 7] [--segment 0.05] [--ref-segment 1] [--json FILE]
+    python tests/benchmarks/bench_startup_coupled.py [--t-end 7] [--segment 0.05] [--ref-segment 1] [--dense-steps 3]
+        [--json FILE]
 """
 
 from __future__ import annotations
@@ -79,76 +85,105 @@ def running_mean(v: np.ndarray, n: int) -> np.ndarray:
     return (c[hi] - c[lo]) / (hi - lo)
 
 
+def fast_path(pr, solver, t_end: float, fs: float, seg: float):
+    """One build run and one timed run of ``t_end`` s; returns (wall s, build s, step µs, samples, channels,
+    carrier torque and sun–planet-1 mesh force over the first ``seg`` s)."""
+    t0 = time.perf_counter()
+    pr.run("dynamic", t_end=0.01, fs=fs, solver=solver)  # builds (and compiles, or loads from the cache)
+    build = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    res = pr.run("dynamic", t_end=t_end, fs=fs, solver=solver)
+    wall = time.perf_counter() - t0
+    first = res.t <= seg + 0.5 / fs  # the fast path over the reference segment: the same run
+    out = (
+        wall,
+        build,
+        res.meta["solver"]["inner"]["step_s"] * 1e6,
+        len(res.t),
+        len(res.channels),
+        res["carrier.torque"][first].copy(),
+        res["gear.sp1.force"][first].copy(),
+    )
+    del res  # the next run's record takes its place
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--t-end", type=float, default=7.0)
     ap.add_argument("--fs", type=float, default=80e3)
     ap.add_argument("--segment", type=float, default=0.05, help="length of the LSODA segment, s")
     ap.add_argument("--ref-segment", type=float, default=1.0, help="length of the reference segment, s")
+    ap.add_argument(
+        "--dense-steps", type=int, default=3, help="RK4 steps per control period of the dense-output option (0: skip)"
+    )
     ap.add_argument("--json", type=Path, help="write the headline numbers to this file")
     a = ap.parse_args()
     pr = startup_problem()
     sys_ = pr.system("dynamic")
-    t0 = time.perf_counter()
-    pr.run("dynamic", t_end=0.01, fs=a.fs)  # builds (and compiles, or loads from the cache) the fast path
-    build = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    res = pr.run("dynamic", t_end=a.t_end, fs=a.fs)
-    wall = time.perf_counter() - t0
+    Ts = 1.0 / pr.settings.control_rate
+    seg = min(a.ref_segment, a.t_end)
+    paths = {"fast path": pr.solver("rk4")}
+    if a.dense_steps:
+        paths["dense output"] = pr.solver("rk4", max_step=Ts / a.dense_steps, dense_output=True)
+    runs = {name: fast_path(pr, solver, a.t_end, a.fs, seg) for name, solver in paths.items()}
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024**2
-    print(f"coupled start-up, dynamic gear, {a.t_end:g} s, {len(res.t):,} samples x {len(res.channels)} channels")
+    wall, build, step_us, n, nch = runs["fast path"][:5]
+    print(f"coupled start-up, dynamic gear, {a.t_end:g} s, {n:,} samples x {nch} channels")
     print(f"  build + compile (first call, cached after): {build:.1f} s")
-    print(
-        f"  fast path (sampled RK4, h = {res.meta['solver']['inner']['step_s'] * 1e6:.2f} us): {wall:.2f} s wall, "
-        f"real-time factor {wall / a.t_end:.3f}"
-    )
+    for name, (w, _, h_us, *_rest) in runs.items():
+        how = "an output sample per step" if name == "fast path" else f"{a.dense_steps} steps per control period"
+        print(f"  {name} (sampled RK4, h = {h_us:.2f} us, {how}): {w:.2f} s wall, real-time factor {w / a.t_end:.3f}")
     print(f"  peak memory of this process: {peak:.2f} GiB")
 
-    seg = min(a.ref_segment, a.t_end)
-    fast = res.t <= seg + 0.5 / a.fs  # the fast path over the reference segment: the same run
     t0 = time.perf_counter()
     ref = pr.run("dynamic", t_end=seg, fs=a.fs, solver=pr.solver("cvodes", rtol=1e-9, atol=1e-9))
     wall_ref = time.perf_counter() - t0
     tq_ref = ref["carrier.torque"]
-    e = res["carrier.torque"][fast] - tq_ref
-    rms_e = np.sqrt(np.mean(e**2))
     rms = np.sqrt(np.mean(tq_ref**2))
     osc = tq_ref - running_mean(tq_ref, int(round(0.01 * a.fs)))
     rms_osc = np.sqrt(np.mean(osc**2))
-    print(
-        f"  error vs reference over the first {seg:g} s: carrier torque RMS difference {rms_e:.3e} N m "
-        f"= {100 * rms_e / rms:.4f} % of its RMS; max |mesh force difference| "
-        f"{np.max(np.abs(res['gear.sp1.force'][fast] - ref['gear.sp1.force'])):.3e} N"
-    )
-    print(
-        f"  carrier torque oscillation about its 10 ms running mean: RMS {rms_osc:.3e} N m; "
-        f"error = {100 * rms_e / rms_osc:.4f} % of it"
-    )
+    print(f"  carrier torque oscillation about its 10 ms running mean over the first {seg:g} s: RMS {rms_osc:.3e} N m")
+    error = {}
+    for name, (*_head, tq, force) in runs.items():
+        rms_e = np.sqrt(np.mean((tq - tq_ref) ** 2))
+        error[name] = 100 * rms_e / rms_osc
+        print(
+            f"  {name}: carrier torque RMS difference to the reference {rms_e:.3e} N m = {100 * rms_e / rms:.4f} % "
+            f"of its RMS, {error[name]:.4f} % of its oscillation; max |mesh force difference| "
+            f"{np.max(np.abs(force - ref['gear.sp1.force'])):.3e} N"
+        )
     lseg = a.segment
     wall_lsoda = lsoda_segment(sys_, lseg, a.fs, pr.settings.control_rate)
-    per = {
-        "fast path": wall / a.t_end,
-        "reference loop (CVODES)": wall_ref / seg,
-        "scipy LSODA loop": wall_lsoda / lseg,
-    }
-    spans = {"fast path": a.t_end, "reference loop (CVODES)": seg, "scipy LSODA loop": lseg}
+    per = {name: r[0] / a.t_end for name, r in runs.items()}
+    per |= {"reference loop (CVODES)": wall_ref / seg, "scipy LSODA loop": wall_lsoda / lseg}
+    spans = {name: a.t_end for name in runs} | {"reference loop (CVODES)": seg, "scipy LSODA loop": lseg}
     for k, v in per.items():
-        print(
-            f"  {k:26s}: {v:8.3f} s per simulated second over {spans[k]:g} s  "
-            f"(ratio to fast path {v / per['fast path']:.1f})"
-        )
+        ratios = ", ".join(f"{v / per[name]:.1f}" for name in runs)
+        print(f"  {k:26s}: {v:8.3f} s per simulated second over {spans[k]:g} s  (ratio to {', '.join(runs)}: {ratios})")
     if a.json is not None:
-        out = {
-            "realtime_factor": wall / a.t_end,
-            "ratio_vs_scipy": per["scipy LSODA loop"] / per["fast path"],
-            "ratio_vs_reference": per["reference loop (CVODES)"] / per["fast path"],
-            "error_pct_of_oscillation": 100 * rms_e / rms_osc,
+
+        def headline(name: str) -> dict:
+            return {
+                "realtime_factor": per[name],
+                "ratio_vs_scipy": per["scipy LSODA loop"] / per[name],
+                "ratio_vs_reference": per["reference loop (CVODES)"] / per[name],
+                "error_pct_of_oscillation": error[name],
+            }
+
+        out = headline("fast path") | {
             "peak_rss_GiB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024**2,
             "t_end_s": a.t_end,
             "reference_segment_s": seg,
             "lsoda_segment_s": lseg,
             "wall_s": {"fast_path": wall, "reference": wall_ref, "lsoda": wall_lsoda},
         }
+        if "dense output" in runs:
+            out["dense_output"] = headline("dense output") | {
+                "steps_per_control_period": a.dense_steps,
+                "step_us": runs["dense output"][2],
+                "wall_s": runs["dense output"][0],
+            }
         a.json.write_text(json.dumps(out, indent=2) + "\n")
         print(f"  wrote {a.json}")
 

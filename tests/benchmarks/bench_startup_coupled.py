@@ -19,6 +19,12 @@ Prints, measured in this process:
   Python) over the shorter ``--segment`` from t = 0 (default 0.05 s: LSODA
   takes some 15 s per simulated second), and the ratios.
 
+Each fast path and the LSODA loop run ``--repeat`` times (default 3) and the
+shortest wall time counts, as ``timeit`` advises: the longer ones measure
+what else the machine was doing (a shared virtual machine's run-to-run
+spread is some 30 %). The reference loop runs once: it is the accuracy
+referee, and its ratio is far from any goal.
+
 The reference loop takes some 30-60 s per simulated second on a 2-core
 machine, so the default reference second costs about a minute.
 
@@ -31,7 +37,7 @@ segments they were measured on; under ``dense_output`` the same four numbers
 for the dense-output option.
 
     python tests/benchmarks/bench_startup_coupled.py [--t-end 7] [--segment 0.05] [--ref-segment 1] [--dense-steps 3]
-        [--json FILE]
+        [--repeat 3] [--json FILE]
 """
 
 from __future__ import annotations
@@ -85,26 +91,30 @@ def running_mean(v: np.ndarray, n: int) -> np.ndarray:
     return (c[hi] - c[lo]) / (hi - lo)
 
 
-def fast_path(pr, solver, t_end: float, fs: float, seg: float):
-    """One build run and one timed run of ``t_end`` s; returns (wall s, build s, step µs, samples, channels,
-    carrier torque and sun–planet-1 mesh force over the first ``seg`` s)."""
+def fast_path(pr, solver, t_end: float, fs: float, seg: float, repeat: int):
+    """One build run and ``repeat`` timed runs of ``t_end`` s; returns (shortest wall s, build s, step µs,
+    samples, channels, carrier torque and sun–planet-1 mesh force over the first ``seg`` s of the last run,
+    every run's wall s)."""
     t0 = time.perf_counter()
     pr.run("dynamic", t_end=0.01, fs=fs, solver=solver)  # builds (and compiles, or loads from the cache)
     build = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    res = pr.run("dynamic", t_end=t_end, fs=fs, solver=solver)
-    wall = time.perf_counter() - t0
-    first = res.t <= seg + 0.5 / fs  # the fast path over the reference segment: the same run
-    out = (
-        wall,
-        build,
-        res.meta["solver"]["inner"]["step_s"] * 1e6,
-        len(res.t),
-        len(res.channels),
-        res["carrier.torque"][first].copy(),
-        res["gear.sp1.force"][first].copy(),
-    )
-    del res  # the next run's record takes its place
+    walls = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        res = pr.run("dynamic", t_end=t_end, fs=fs, solver=solver)
+        walls.append(time.perf_counter() - t0)
+        first = res.t <= seg + 0.5 / fs  # the fast path over the reference segment: the same run
+        out = (
+            min(walls),
+            build,
+            res.meta["solver"]["inner"]["step_s"] * 1e6,
+            len(res.t),
+            len(res.channels),
+            res["carrier.torque"][first].copy(),
+            res["gear.sp1.force"][first].copy(),
+            walls,
+        )
+        del res  # the next run's record takes its place
     return out
 
 
@@ -117,6 +127,9 @@ def main():
     ap.add_argument(
         "--dense-steps", type=int, default=3, help="RK4 steps per control period of the dense-output option (0: skip)"
     )
+    ap.add_argument(
+        "--repeat", type=int, default=3, help="timed runs of each fast path and of the LSODA loop; the shortest counts"
+    )
     ap.add_argument("--json", type=Path, help="write the headline numbers to this file")
     a = ap.parse_args()
     pr = startup_problem()
@@ -126,14 +139,19 @@ def main():
     paths = {"fast path": pr.solver("rk4")}
     if a.dense_steps:
         paths["dense output"] = pr.solver("rk4", max_step=Ts / a.dense_steps, dense_output=True)
-    runs = {name: fast_path(pr, solver, a.t_end, a.fs, seg) for name, solver in paths.items()}
+    if a.repeat < 1:
+        ap.error(f"--repeat must be at least 1, got {a.repeat}")
+    runs = {name: fast_path(pr, solver, a.t_end, a.fs, seg, a.repeat) for name, solver in paths.items()}
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024**2
     wall, build, step_us, n, nch = runs["fast path"][:5]
     print(f"coupled start-up, dynamic gear, {a.t_end:g} s, {n:,} samples x {nch} channels")
     print(f"  build + compile (first call, cached after): {build:.1f} s")
-    for name, (w, _, h_us, *_rest) in runs.items():
+    for name, (w, _, h_us, *_rest, walls) in runs.items():
         how = "an output sample per step" if name == "fast path" else f"{a.dense_steps} steps per control period"
-        print(f"  {name} (sampled RK4, h = {h_us:.2f} us, {how}): {w:.2f} s wall, real-time factor {w / a.t_end:.3f}")
+        print(
+            f"  {name} (sampled RK4, h = {h_us:.2f} us, {how}): {w:.2f} s wall, real-time factor {w / a.t_end:.3f}"
+            f" (shortest of {', '.join(f'{x:.2f}' for x in walls)} s)"
+        )
     print(f"  peak memory of this process: {peak:.2f} GiB")
 
     t0 = time.perf_counter()
@@ -145,7 +163,7 @@ def main():
     rms_osc = np.sqrt(np.mean(osc**2))
     print(f"  carrier torque oscillation about its 10 ms running mean over the first {seg:g} s: RMS {rms_osc:.3e} N m")
     error = {}
-    for name, (*_head, tq, force) in runs.items():
+    for name, (*_head, tq, force, _walls) in runs.items():
         rms_e = np.sqrt(np.mean((tq - tq_ref) ** 2))
         error[name] = 100 * rms_e / rms_osc
         print(
@@ -154,7 +172,9 @@ def main():
             f"{np.max(np.abs(force - ref['gear.sp1.force'])):.3e} N"
         )
     lseg = a.segment
-    wall_lsoda = lsoda_segment(sys_, lseg, a.fs, pr.settings.control_rate)
+    walls_lsoda = [lsoda_segment(sys_, lseg, a.fs, pr.settings.control_rate) for _ in range(a.repeat)]
+    wall_lsoda = min(walls_lsoda)
+    print(f"  scipy LSODA loop over {lseg:g} s: shortest of {', '.join(f'{x:.2f}' for x in walls_lsoda)} s")
     per = {name: r[0] / a.t_end for name, r in runs.items()}
     per |= {"reference loop (CVODES)": wall_ref / seg, "scipy LSODA loop": wall_lsoda / lseg}
     spans = {name: a.t_end for name in runs} | {"reference loop (CVODES)": seg, "scipy LSODA loop": lseg}
@@ -176,13 +196,16 @@ def main():
             "t_end_s": a.t_end,
             "reference_segment_s": seg,
             "lsoda_segment_s": lseg,
+            "repeat": a.repeat,
             "wall_s": {"fast_path": wall, "reference": wall_ref, "lsoda": wall_lsoda},
+            "wall_s_every_run": {"fast_path": runs["fast path"][-1], "lsoda": walls_lsoda},
         }
         if "dense output" in runs:
             out["dense_output"] = headline("dense output") | {
                 "steps_per_control_period": a.dense_steps,
                 "step_us": runs["dense output"][2],
                 "wall_s": runs["dense output"][0],
+                "wall_s_every_run": runs["dense output"][-1],
             }
         a.json.write_text(json.dumps(out, indent=2) + "\n")
         print(f"  wrote {a.json}")

@@ -124,7 +124,7 @@ class CompileError(WorkbenchError):
     """The C compiler failed on generated code."""
 
 
-ACCUMULATION_STEPS = "accumulated in C v1"
+ACCUMULATION_STEPS = "accumulated in C v2"
 """Tag of :func:`accumulation_source` in the cache key (bump it when the driver's text changes)."""
 
 
@@ -132,11 +132,16 @@ ACCUMULATION_STEPS = "accumulated in C v1"
 class Accumulation:
     """``n`` steps of ``step`` whose first ``n_accum`` outputs are fed back into its first ``n_accum`` inputs,
     as CasADi's ``step.mapaccum(n, n_accum)`` does, but run by a loop in C that writes every step's other
-    outputs straight into the result (:func:`accumulation_source`)."""
+    outputs straight into the result (:func:`accumulation_source`).
+
+    ``sums`` lists per-step outputs whose values the loop also adds up as it writes them, while they are in
+    the cache (:meth:`CompiledFunction.call_summed`): a NaN or an infinity anywhere makes a sum non-finite,
+    so a finite sum proves a whole block finite without reading it again."""
 
     step: ca.Function
     n: int
     n_accum: int
+    sums: tuple[int, ...] = ()
 
 
 def accumulation_source(name: str, acc: Accumulation, f: ca.Function) -> str:
@@ -148,6 +153,9 @@ def accumulation_source(name: str, acc: Accumulation, f: ca.Function) -> str:
     or the steps' blocks side by side (n times its size), every other output the steps' blocks side by
     side. CasADi's nested ``mapaccum`` copies each step's outputs from level to level (a tenth of the
     start-up's compiled time, docs/performance.md); the loop writes them once, where they belong.
+    With ``acc.sums``, a second entry point ``name_summed`` takes a pointer to one number per listed
+    output in place of CasADi's unused memory index and returns there the sum of that output's values
+    over all steps (:meth:`CompiledFunction.call_summed`).
 
     Raises
     ------
@@ -162,18 +170,25 @@ def accumulation_source(name: str, acc: Accumulation, f: ca.Function) -> str:
         bad = bad or (f.nnz_in(i) != step.nnz_in(i) and not per_step_in[i]) or (i < k and per_step_in[i])
     for i in range(f.n_out()):
         bad = bad or f.nnz_out(i) != (step.nnz_out(i) if i < k else n * step.nnz_out(i))
+    bad = bad or any(not k <= o < f.n_out() for o in acc.sums) or len(set(acc.sums)) != len(acc.sums)
     if bad:
         raise WorkbenchError(f"{name}: not {n} accumulated steps of {step.name()} with {k} fed-back values")
     offsets = np.concatenate([[0], np.cumsum([step.nnz_out(i) for i in range(k)])]).astype(int)
     lines = [
         "",
-        f"/* {name}: {n} steps of {step.name()}, its first {k} outputs fed back (workbench.codegen) */",
-        f"CASADI_SYMBOL_EXPORT int {name}(const casadi_real** arg, casadi_real** res, casadi_int* iw, "
-        "casadi_real* w, int mem) {",
+        f"/* {name}: {n} steps of {step.name()}, its first {k} outputs fed back (workbench.codegen);"
+        + (f" with sums: the values of outputs {', '.join(map(str, acc.sums))} added into sums[]" if acc.sums else "")
+        + " */",
+        f"static int {name}_steps(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, "
+        "casadi_real* sums) {",
         f"  const casadi_real* a[{max(step.sz_arg(), 1)}];",
         f"  casadi_real* r[{max(step.sz_res(), 1)}];",
         f"  casadi_real acc[2][{max(int(offsets[-1]), 1)}];",
         "  casadi_int i, j;",
+    ]
+    if acc.sums:
+        lines.append(f"  if (sums) for (j = 0; j < {len(acc.sums)}; ++j) sums[j] = 0;")
+    lines += [
         f"  for (i = 0; i < {n}; ++i) {{",
         "    casadi_real* now = acc[i & 1];",
         "    casadi_real* next = acc[(i + 1) & 1];",
@@ -190,12 +205,38 @@ def accumulation_source(name: str, acc: Accumulation, f: ca.Function) -> str:
             lines.append(f"    r[{i}] = next + {offsets[i]};")
         else:
             lines.append(f"    r[{i}] = res[{i}] ? res[{i}] + i * {step.nnz_out(i)} : 0;")
-    lines += [f"    if ({step.name()}(a, r, iw, w, 0)) return 1;", "  }"]
+    lines.append(f"    if ({step.name()}(a, r, iw, w, 0)) return 1;")
+    for j, o in enumerate(acc.sums):  # the step's block is in the cache now
+        lines += [
+            f"    if (sums && r[{o}]) {{",
+            "      casadi_real s = 0;",
+            f"      for (j = 0; j < {step.nnz_out(o)}; ++j) s += r[{o}][j];",
+            f"      sums[{j}] += s;",
+            "    }",
+        ]
+    lines.append("  }")
     for i in range(k):
         lines.append(
             f"  if (res[{i}]) for (j = 0; j < {step.nnz_out(i)}; ++j) res[{i}][j] = acc[{n} & 1][{offsets[i]} + j];"
         )
-    lines += ["  return 0;", "}", ""]
+    lines += [
+        "  return 0;",
+        "}",
+        "",
+        f"CASADI_SYMBOL_EXPORT int {name}(const casadi_real** arg, casadi_real** res, casadi_int* iw, "
+        "casadi_real* w, int mem) {",
+        f"  return {name}_steps(arg, res, iw, w, 0);",
+        "}",
+        "",
+    ]
+    if acc.sums:
+        lines += [
+            f"CASADI_SYMBOL_EXPORT int {name}_summed(const casadi_real** arg, casadi_real** res, casadi_int* iw, "
+            "casadi_real* w, casadi_real* sums) {",
+            f"  return {name}_steps(arg, res, iw, w, sums);",
+            "}",
+            "",
+        ]
     return "\n".join(lines)
 
 
@@ -335,6 +376,12 @@ class CompiledFunction:
             ctypes.c_int,
         ]
         self._fn = fn
+        self._fn_summed = None
+        if self.accumulate is not None and self.accumulate.sums:
+            fs = getattr(self._lib, f"{self.name}_summed")
+            fs.restype = ctypes.c_int
+            fs.argtypes = [*fn.argtypes[:4], ctypes.POINTER(ctypes.c_double)]
+            self._fn_summed = fs
         self._memory = threading.local()
 
     def _thread_memory(self) -> CallMemory:
@@ -346,7 +393,33 @@ class CompiledFunction:
         return mem
 
     # ------------------------------------------------------------------ call
-    def __call__(self, *args, out=None) -> list[np.ndarray]:
+    def call_summed(self, *args, out: list[np.ndarray], sums: np.ndarray) -> None:
+        """As ``cf(*args, out=out)``, and ``sums[j]`` = the sum of the values of output ``accumulate.sums[j]``
+        (added up in C as the loop writes them; on the virtual machine by numpy): a finite sum proves that
+        output free of NaN and infinities; a non-finite one says only to look closer (finite values can
+        overflow their sum).
+
+        Raises
+        ------
+        InputError
+            The function sums no outputs, or ``sums`` is not a float64 array of one number per summed output.
+        """
+        listed = () if self.accumulate is None else self.accumulate.sums
+        if not listed:
+            raise InputError(self.name, "sums no outputs (Accumulation.sums)")
+        if sums.dtype != np.float64 or sums.shape != (len(listed),) or not sums.flags.c_contiguous:
+            raise InputError(f"{self.name}.sums", f"expected a contiguous float64 array of {len(listed)} numbers")
+        flat = self._inputs(args)
+        self._check_out(out)
+        if not self.compiled or self._fn_summed is None:
+            self(*flat, out=out)
+            with np.errstate(invalid="ignore", over="ignore"):
+                sums[:] = [np.sum(out[o]) for o in listed]
+            return
+        self._call_compiled(self._fn_summed, flat, out, sums.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
+
+    def _inputs(self, args) -> list[np.ndarray]:
+        """The inputs as contiguous float64 vectors in column-major order, their sizes checked."""
         if len(args) != len(self.n_in):
             raise InputError(self.name, f"expected {len(self.n_in)} inputs, got {len(args)}")
         flat = []
@@ -356,17 +429,36 @@ class CompiledFunction:
             if v.size != n:
                 raise InputError(f"{self.name}.{self.f.name_in(i)}", f"expected {n} numbers, got {v.size}")
             flat.append(np.ascontiguousarray(v))
+        return flat
+
+    def _check_out(self, out) -> None:
+        for i, (o, (r, c)) in enumerate(zip(out, self.shape_out)):
+            if o.size != r * c or o.dtype != np.float64 or not (o.flags.c_contiguous or o.flags.f_contiguous):
+                raise InputError(
+                    f"{self.name}.{self.f.name_out(i)}",
+                    f"output buffer must be contiguous float64 with {r * c} numbers",
+                )
+
+    def _call_compiled(self, fn, flat: list[np.ndarray], out: list[np.ndarray], last) -> None:
+        """The compiled entry point ``fn`` on the checked inputs ``flat`` (:meth:`_inputs`) into the checked
+        buffers ``out``; ``last`` its fifth argument (CasADi's memory index, or the sums' pointer)."""
+        mem = self._thread_memory()
+        for i, v in enumerate(flat):
+            mem.arg[i] = v.ctypes.data
+        for i, o in enumerate(out):
+            mem.res[i] = o.ctypes.data
+        flag = fn(mem.arg, mem.res, mem.iw, mem.w, last)
+        if flag != 0:
+            raise WorkbenchError(f"compiled {self.name} returned error flag {flag}")
+
+    def __call__(self, *args, out=None) -> list[np.ndarray]:
+        flat = self._inputs(args)
         if out is None:
             out = [np.empty(r * c, dtype=np.float64) for r, c in self.shape_out]
             shaped = True
         else:
             shaped = False
-            for i, (o, (r, c)) in enumerate(zip(out, self.shape_out)):
-                if o.size != r * c or o.dtype != np.float64 or not (o.flags.c_contiguous or o.flags.f_contiguous):
-                    raise InputError(
-                        f"{self.name}.{self.f.name_out(i)}",
-                        f"output buffer must be contiguous float64 with {r * c} numbers",
-                    )
+            self._check_out(out)
         if not self.compiled:
             res = self.f(*[v.reshape(shape, order="F") for v, shape in zip(flat, self.shape_in)])
             values = [res] if self.f.n_out() == 1 else list(res)
@@ -375,14 +467,7 @@ class CompiledFunction:
                     -1, order="F"
                 )  # memory order = column-major data
         else:
-            mem = self._thread_memory()
-            for i, v in enumerate(flat):
-                mem.arg[i] = v.ctypes.data
-            for i, o in enumerate(out):
-                mem.res[i] = o.ctypes.data
-            flag = self._fn(mem.arg, mem.res, mem.iw, mem.w, 0)
-            if flag != 0:
-                raise WorkbenchError(f"compiled {self.name} returned error flag {flag}")
+            self._call_compiled(self._fn, flat, out, 0)
         if shaped:
             return [o.reshape((r, c), order="F") for o, (r, c) in zip(out, self.shape_out)]
         return out

@@ -120,6 +120,41 @@ def test_the_loop_in_c_equals_casadi_s_mapaccum():
         np.testing.assert_allclose(got, ref, rtol=1e-13, atol=1e-15)
 
 
+@pytest.mark.parametrize("compile", [True, False])
+def test_the_loop_sums_what_it_writes_and_a_nan_makes_its_sum_non_finite(compile):
+    """call_summed: the outputs as the plain call gives them, and beside them the sum of each listed
+    output's values (in C, or by numpy on the virtual machine); a NaN in one step's input shows in the sums
+    of the outputs it reaches, and only there."""
+    from workbench.codegen import Accumulation
+    from workbench.errors import InputError
+
+    run, acc = accumulated_steps(37)
+    summing = Accumulation(acc.step, acc.n, acc.n_accum, sums=(2, 3))
+    cf = CompiledFunction(run, compile=compile, accumulate=summing)
+    assert cf.compiled is compile
+    rng = np.random.default_rng(3)
+    args = [rng.uniform(-1, 1, 2), 0.3, rng.uniform(0, 1, (1, 37)), [0.9, 0.95, 0.01], rng.uniform(-0.1, 0.1, (1, 74))]
+    want = [np.asarray(v) for v in run(*args)]
+    out = [np.empty(w.size) for w in want]
+    sums = np.full(2, -1.0)
+    cf.call_summed(*args, out=out, sums=sums)
+    for got, ref in zip(out, want):
+        np.testing.assert_allclose(got, ref.reshape(-1, order="F"), rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(sums, [want[2].sum(), want[3].sum()], rtol=1e-12)
+    args[4] = args[4].copy()
+    args[4][0, 51] = np.nan  # step 25's first input: Y of step 25 and X from step 25 on
+    cf.call_summed(*args, out=out, sums=sums)
+    assert np.isnan(sums).all()
+    args[4][0, 51] = 0.0
+    args[3] = [0.9, 0.95, np.nan]  # p[2] reaches s' (in Y), not x' (in X)
+    cf.call_summed(*args, out=out, sums=sums)
+    assert np.isfinite(sums[0]) and np.isnan(sums[1])
+    with pytest.raises(InputError, match="sums"):
+        cf.call_summed(*args, out=out, sums=np.zeros(3))
+    with pytest.raises(InputError, match="sums no outputs"):
+        CompiledFunction(run, compile=compile, accumulate=acc).call_summed(*args, out=out, sums=np.zeros(2))
+
+
 def test_a_loop_over_a_function_of_another_layout_is_refused():
     from workbench.codegen import Accumulation, accumulation_source
     from workbench.errors import WorkbenchError
@@ -129,3 +164,5 @@ def test_a_loop_over_a_function_of_another_layout_is_refused():
         accumulation_source("run_steps", Accumulation(acc.step, 6, 2), run)
     with pytest.raises(WorkbenchError, match="fed-back values"):
         accumulation_source("run_steps", Accumulation(acc.step, 5, 3), run)
+    with pytest.raises(WorkbenchError, match="fed-back values"):  # a sum of a fed-back output
+        accumulation_source("run_steps", Accumulation(acc.step, 5, 2, sums=(1,)), run)

@@ -1,9 +1,11 @@
 """Sampled digital control: the compiled fast path against a closed-form recursion and the slow reference loop."""
 
+import casadi as ca
 import numpy as np
 import pytest
 
-from workbench import CVODES, IDAS, RK4, InputError, Sampled, System, simulate
+from workbench import CVODES, IDAS, RK4, InputError, Sampled, SolverError, System, simulate
+from workbench.block import Block, Equations, Port
 from workbench.components.mechanics import Inertia, TorqueActuator
 from workbench.control.pi import SpeedPI
 from workbench.control.sample_hold import SampleHold, hold_connections
@@ -11,8 +13,10 @@ from workbench.control.sample_hold import SampleHold, hold_connections
 J, KP, KI, W_REF, FS, FC = 0.05, 0.4, 8.0, 100.0, 8000.0, 1000.0
 
 
-def speed_loop():
+def speed_loop(*extra):
+    """A digital PI speed loop on an inertia (and the blocks ``extra``, unconnected), its reference external."""
     blocks = [
+        *extra,
         Inertia("body", J, angle_scale=10.0, speed_scale=100.0),
         SpeedPI("ctrl", KP, KI, torque_max=1e3, digital=True),
         SampleHold("hold", "N m"),
@@ -174,3 +178,31 @@ def test_dense_output_where_it_does_not_apply_is_refused():
         simulate(speed_loop(), 0.01, FS, solver=Sampled(rate=FC, inner=RK4(max_step=3e-4, dense_output=True)),
                  inputs={"ctrl.reference": W_REF})  # fmt: skip
     assert e.value.field == "inner.dense_output" and "ctrl.reference" in e.value.message
+
+
+# ------------------------------------------------------------------------------------------ NaN checks
+class OutputOnly(Block):
+    """No state; outputs dry = sqrt(0.0305 - t) (NaN from the first sample after t = 0.0305 s, while every
+    state of the loop stays finite) and big = 1e308 twice (finite values whose sum overflows)."""
+
+    def outputs(self):
+        return [Port("dry", "1"), Port("big", "1"), Port("big2", "1")]
+
+    def equations(self, s):
+        return Equations(out={"dry": ca.sqrt(0.0305 - s.t), "big": 1e308 + 0 * s.t, "big2": 1e308 + 0 * s.t})
+
+
+def test_the_compiled_loop_finds_a_nan_in_an_output_alone_and_keeps_finite_outputs_whose_sum_overflows():
+    """The compiled sampled loop proves a block finite by sums made in C; where a sum is not finite the values
+    are looked at: the first NaN of an output whose inputs and states are finite is an error naming channel
+    and time, the rows before it kept; 1e308 + 1e308 (an overflowing sum of finite values) is no failure."""
+    solver = Sampled(rate=FC, periods_per_call=16)
+    with pytest.raises(SolverError) as e:
+        simulate(speed_loop(OutputOnly("o")), 0.05, FS, solver=solver, inputs={"ctrl.reference": W_REF})
+    assert "output 'o.dry' is not finite" in str(e.value) and "t = 0.030625 s" in str(e.value)
+    part = e.value.partial
+    assert part.t[-1] == pytest.approx(0.0305) and np.all(np.isfinite(part["o.dry"]))
+    assert np.all(part["o.big"] == 1e308) and np.all(np.isfinite(part["body.speed"]))
+    np.testing.assert_allclose(part["o.dry"], np.sqrt(0.0305 - part.t), rtol=1e-12, atol=1e-15)
+    ok = simulate(speed_loop(OutputOnly("o")), 0.03, FS, solver=solver, inputs={"ctrl.reference": W_REF})
+    assert ok.meta["stats"]["compiled"] is True and np.all(ok["o.big2"] == 1e308)

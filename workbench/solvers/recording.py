@@ -300,12 +300,14 @@ class Recorder:
         """A writable (m × channels) block for rows k … k+m−1, to fill and then :meth:`commit`."""
         return self.sink.buffer(k, m)
 
-    def write(self, k: int, block: np.ndarray) -> None:
+    def write(self, k: int, block: np.ndarray, finite: bool = False) -> None:
         """Copy rows k … k+len(block)−1 in and commit them (checked on ``block`` itself, which is
-        contiguous where the buffer's rows are strided)."""
+        contiguous where the buffer's rows are strided). ``finite=True``: the caller has proved every
+        value of ``block`` finite (a finite sum of them, made as they were computed), so the NaN check
+        is not repeated; the record's type must then be the block's (a float32 record can overflow)."""
         m = len(block)
         self.buffer(k, m)[...] = block
-        self._commit(k, m, block)
+        self._commit(k, m, block, proven_finite=finite)
 
     def commit(self, k: int, m: int) -> None:
         """Rows k … k+m−1 of the buffer are final: check them, record them.
@@ -317,19 +319,21 @@ class Recorder:
         """
         self._commit(k, m, None)
 
-    def _commit(self, k: int, m: int, values: np.ndarray | None) -> None:
+    def _commit(self, k: int, m: int, values: np.ndarray | None, proven_finite: bool = False) -> None:
         """:meth:`commit`, the check done on ``values`` where they are the rows' numbers in the rows' type (a
-        float32 record can overflow to inf where the float64 values did not)."""
+        float32 record can overflow to inf where the float64 values did not), and not at all where they are
+        proven finite in that type."""
         if k != self.done:
             raise RuntimeError(f"rows must be committed in order: got row {k}, expected {self.done}")
         if m <= 0:
             return
         rows = self.sink.buffer(k, m)
-        probe = values if values is not None and values.dtype == rows.dtype else rows
+        same_type = values is not None and values.dtype == rows.dtype
+        probe = values if values is not None and same_type else rows
         # a NaN or an infinity anywhere makes the sum non-finite (finite values that overflow it only cost
         # the exact check): summing is several times cheaper than testing every value
         with np.errstate(invalid="ignore", over="ignore"):
-            total = np.sum(probe) if self.first_bad is None else 0.0
+            total = np.sum(probe) if self.first_bad is None and not (proven_finite and same_type) else 0.0
         if not np.isfinite(total):
             bad = ~np.isfinite(rows)
             if bad.any():

@@ -417,7 +417,8 @@ def _run_compiled(opts: Sampled, lay: SampledLayout, setup: RunSetup, rec: Recor
         xn, pn, Xs, Ys = acc(X0, P0, Tk, P, Uc)
         # mapaccum returns the accumulated outputs of every period; keep the last
         run = ca.Function("sampled_run", [X0, P0, Tk, P, Uc], [xn[:, -1], pn[:, -1], Xs, Ys])
-        return CompiledFunction(run, compile=inner.compile, accumulate=Accumulation(period, npc, 2))
+        # the states and the outputs (outputs 2, 3) summed in C as they are written: their NaN checks
+        return CompiledFunction(run, compile=inner.compile, accumulate=Accumulation(period, npc, 2, sums=(2, 3)))
 
     stepper = system.cached(key, build)
     pending = _initial(setup, lay)
@@ -427,6 +428,7 @@ def _run_compiled(opts: Sampled, lay: SampledLayout, setup: RunSetup, rec: Recor
     Xbuf = np.empty(len(x) * m * npc)
     Ybuf = np.empty((m * npc, ny))
     Uc = np.zeros((external_rows(len(lay.iu_ext)), m * npc), order="F")
+    sums = np.zeros(2)
     k = 0
     while k < n_periods:
         n = min(npc, n_periods - k)
@@ -436,13 +438,13 @@ def _run_compiled(opts: Sampled, lay: SampledLayout, setup: RunSetup, rec: Recor
             Uc[:, n * m :] = Uc[:, [n * m - 1]]
         tk = setup.time(k * m) + Ts * np.arange(npc)
         xn, pn = np.empty(len(x)), np.empty(len(pending))
-        stepper(x, pending, tk, p, Uc, out=[xn, pn, Xbuf, Ybuf])
+        # sums of the call's states and outputs (the padded periods of a last call included): a NaN or an
+        # infinity anywhere makes them non-finite, and only then are the values themselves looked at
+        stepper.call_summed(x, pending, tk, p, Uc, out=[xn, pn, Xbuf, Ybuf], sums=sums)
         Xc = Xbuf.reshape((len(x), -1), order="F")[:, : n * m]
-        with np.errstate(invalid="ignore", over="ignore"):
-            finite = np.isfinite(np.sum(Xc))  # a NaN or inf anywhere makes the sum non-finite (Recorder.commit)
-        bad = None if finite else ~np.all(np.isfinite(Xc), axis=0)
+        bad = None if np.isfinite(sums[0]) else ~np.all(np.isfinite(Xc), axis=0)
         good = n * m if bad is None or not bad.any() else int(np.argmax(bad))
-        rec.write(cols.start, Ybuf[:good])
+        rec.write(cols.start, Ybuf[:good], finite=bool(np.isfinite(sums[1])))
         if good < n * m:
             kept = cols.start + good
             raise RunFailure(f"sampled RK4 run produced non-finite states at t = {setup.time(kept):.6g} s", kept)

@@ -318,6 +318,7 @@ def cmd_sweep(args) -> int:
             workers=args.workers,
             scheduler=args.scheduler,
             progress=not args.quiet,
+            notes=lambda note: print(note, file=sys.stderr),
         )
     except SpecError as err:
         return spec_errors(err)

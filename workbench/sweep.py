@@ -10,7 +10,10 @@ view):
   qualified name (``gear.sp1.D``) *and* against its kind-qualified alias
   ``<kind>.<block name>.<local name>`` (``mesh.gear.sp1.D``; the kind is the block class's
   :attr:`~workbench.block.Block.kind`). All the parameters one pattern matches take the same
-  value at a point. A pattern must match in every case the sweep runs.
+  value at a point. A pattern must match in every case the sweep runs. Without ``--case``, a
+  problem's cases where some pattern matches nothing are left out, where others remain (the
+  kinelectric start-up's ideal gear has no meshes to sweep ``mesh.*.D`` on): the command says so
+  before it starts and the sweep's summary lists them under ``cases_left_out``; named cases must match.
 * **Points.** ``grid`` (default): the Cartesian product of the value lists, the first
   ``--param`` varying slowest; ``zip``: equal-length lists, point i takes the i-th value of each.
 * **Checked before any work** (each an :class:`~workbench.errors.InputError` naming the
@@ -55,7 +58,7 @@ import threading
 import time
 import traceback
 import warnings
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -611,6 +614,21 @@ class SweepPlan:
     tasks: list[PointTask]
     metrics: list[str]
     out: Path
+    cases_left_out: dict[str, str] = field(default_factory=dict)
+    """Cases of the problem not swept, each with why (only without ``--case``: a pattern matched nothing
+    there, where other cases remain)."""
+
+
+def cases_without_match(params: Sequence[str], systems: Mapping[str, Any]) -> dict[str, str]:
+    """The cases in which some ``--param`` pattern matches no parameter, each with the first such pattern."""
+    left: dict[str, str] = {}
+    for case, system in systems.items():
+        for text in params:
+            pattern, _ = parse_param(text)
+            if not match_parameters(system, pattern):
+                left[case] = f"{pattern!r} matches no parameter of case '{case}'"
+                break
+    return left
 
 
 def plan_sweep(
@@ -647,6 +665,14 @@ def plan_sweep(
     if hasattr(problem, "check_grid"):
         problem.check_grid(t_end, fs)
     systems = {c: case_system(problem, c) for c in chosen}
+    left_out: dict[str, str] = {}
+    if not cases and len(systems) > 1 and params:
+        left_out = cases_without_match(params, systems)
+        if len(left_out) < len(systems):  # (where no case remains, resolve_axes says why with close names)
+            chosen = tuple(c for c in chosen if c not in left_out)
+            systems = {c: systems[c] for c in chosen}
+        else:
+            left_out = {}
     axes = resolve_axes(params, systems)
     points = points_of(axes, mode)
     check_points(axes, points, systems)
@@ -670,7 +696,7 @@ def plan_sweep(
                 digest=point_hash(identity, chosen, t_end, fs, per_case),
             )
         )
-    return SweepPlan(ref, problem.name, chosen, t_end, fs, axes, mode, points, tasks, list(metrics), out_path)
+    return SweepPlan(ref, problem.name, chosen, t_end, fs, axes, mode, points, tasks, list(metrics), out_path, left_out)
 
 
 def finished(task: PointTask) -> dict | None:
@@ -905,6 +931,7 @@ def run_sweep(plan: SweepPlan, engine: Engine, *, progress: bool = True) -> dict
             "scheduler": engine.address,
             "problem": plan.problem.ref,
             "cases": list(plan.cases),
+            "cases_left_out": dict(plan.cases_left_out),
             "t_end_s": plan.t_end,
             "fs_Hz": plan.fs,
             "mode": plan.mode,
@@ -955,9 +982,11 @@ def sweep(
     workers: int | None = None,
     scheduler: str | None = None,
     progress: bool = False,
+    notes: Callable[[str], None] | None = None,
 ) -> dict:
     """Plan (every check first), start the engine and run a sweep; returns the sweep's summary (module
-    docstring; ``workbench sweep`` is this with flags)."""
+    docstring; ``workbench sweep`` is this with flags). ``notes`` is called with each note on the plan before
+    anything runs (a case left out); the summary holds them too."""
     check_workers(workers, scheduler)
     plan = plan_sweep(
         source, params, mode=mode, cases=list(cases) if cases else None, t_end=t_end, fs=fs, metrics=metrics, out=out
@@ -965,6 +994,9 @@ def sweep(
     from workbench.output_folder import OutputFolder
 
     OutputFolder(plan.out)  # --out checked (a file, not creatable, not writable) before the engine starts
+    if notes is not None:
+        for case, why in plan.cases_left_out.items():
+            notes(f"case '{case}' left out: {why} (--case names the cases to sweep)")
     engine = Engine(workers, scheduler)
     try:
         return run_sweep(plan, engine, progress=progress)

@@ -1,5 +1,5 @@
 """Planning a sweep of the kinelectric start-up, whose cases have different systems (the ideal gear has no
-tooth meshes): which cases a pattern sweeps, and what is refused. Plans only: nothing runs."""
+tooth meshes): which cases a pattern sweeps, what is refused, and (one short sweep) what the command says."""
 
 from __future__ import annotations
 

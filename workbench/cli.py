@@ -362,7 +362,13 @@ def add_sweep_parser(sub) -> None:
         help="summary key to gather, flattened with dots (case.key; with one case the key alone); "
         "repeat; default every number",
     )
-    s.add_argument("--case", action="append", default=None, help="run this case only (repeat; default: all)")
+    s.add_argument(
+        "--case",
+        action="append",
+        default=None,
+        help="run this case only (repeat; default: every case in which each --param matches, the others left out "
+        "with a note)",
+    )
     s.add_argument("--t-end", type=float, default=None, help="end time in s (default: the problem's)")
     s.add_argument("--fs", type=float, default=None, help="output sampling rate in Hz (default: the problem's)")
     s.add_argument("--workers", type=int, default=None, help="worker processes of the local cluster (default 2)")

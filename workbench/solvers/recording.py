@@ -304,7 +304,8 @@ class Recorder:
         """Copy rows k … k+len(block)−1 in and commit them (checked on ``block`` itself, which is
         contiguous where the buffer's rows are strided). ``finite=True``: the caller has proved every
         value of ``block`` finite (a finite sum of them, made as they were computed), so the NaN check
-        is not repeated; the record's type must then be the block's (a float32 record can overflow)."""
+        is not repeated where the record's type is the block's (elsewhere the record's rows are checked:
+        a float32 record can overflow)."""
         m = len(block)
         self.buffer(k, m)[...] = block
         self._commit(k, m, block, proven_finite=finite)
@@ -329,7 +330,7 @@ class Recorder:
             return
         rows = self.sink.buffer(k, m)
         same_type = values is not None and values.dtype == rows.dtype
-        probe = values if values is not None and same_type else rows
+        probe = values if values is not None and same_type else rows  # (spelled out for the type checker)
         # a NaN or an infinity anywhere makes the sum non-finite (finite values that overflow it only cost
         # the exact check): summing is several times cheaper than testing every value
         with np.errstate(invalid="ignore", over="ignore"):

@@ -25,10 +25,15 @@ view):
   finished point (or a resumed one), and the sweep stops there if one is unknown.
 * **Tasks.** Each point is one Dask task, :func:`run_point`, given a :class:`PointTask`: the
   problem's *name* or the spec file's *path*, the cases, the grid and the parameter values;
-  the worker rebuilds the problem (once per worker process, :func:`worker_problem`), runs the
+  the worker builds the problem (once per worker process, :func:`worker_problem`), runs the
   cases and writes ``points/<NNN>/results.h5`` and ``points/<NNN>/summary.json`` itself, each
   through a temporary file and ``os.replace``. A failure in a point (any exception) is
   recorded in its summary and does not stop the others.
+* **Workers of a local cluster.** On Linux they start as forks of the client after its checks
+  (:func:`worker_start_method`): they begin with the client's imports and the problem its checks
+  built, so each worker's start costs no imports and no rebuilt systems. Dask's
+  ``distributed.worker.multiprocessing-method``, where the user's Dask configuration (a file or
+  ``DASK_*`` variable) names it, or ``Engine(start_method=...)``, chooses otherwise.
 * **Resuming.** A point whose ``summary.json`` says ``ok`` with the same hash (problem or spec
   file contents, cases, t_end, fs, parameter values: :func:`point_hash`) is not run again.
 * **Outputs of the sweep.** ``summary.json`` (strict JSON) and ``metrics.nc`` (an xarray
@@ -302,7 +307,8 @@ compiled functions cached on them) for every point it runs."""
 
 
 def worker_problem(ref: ProblemRef):
-    """The problem for ``ref``, built on first use in this process."""
+    """The problem for ``ref``, built on first use in this process (the client's checks build it there too:
+    a serial run of the points and forked workers use that build)."""
     if ref not in WORKER_PROBLEMS:
         WORKER_PROBLEMS[ref] = ref.load()
     return WORKER_PROBLEMS[ref]
@@ -652,7 +658,7 @@ def plan_sweep(
         A spec file that does not validate.
     """
     ref = ProblemRef.of(source)
-    problem = ref.load()
+    problem = worker_problem(ref)
     chosen = tuple(dict.fromkeys(cases)) if cases else tuple(problem.cases)
     for c in chosen:
         if c not in problem.cases:
@@ -712,18 +718,22 @@ def finished(task: PointTask) -> dict | None:
 
 
 @contextmanager
-def sigint_ignored() -> Iterator[None]:
-    """SIGINT ignored inside the block (main thread only), so processes started there inherit "ignored": a
-    Ctrl-C in the terminal then stops the sweep through this process (finished points kept, the cluster shut
-    down) instead of killing the workers with a traceback each."""
+def signals_for_new_workers() -> Iterator[None]:
+    """SIGINT ignored and SIGTERM at its default inside the block (main thread only), so worker processes
+    started there inherit them: a Ctrl-C in the terminal then stops the sweep through this process (finished
+    points kept, the cluster shut down) instead of killing the workers with a traceback each, and a forked
+    worker does not inherit the CLI's handler that turns SIGTERM into a stop request (a spawned one would not
+    have it either)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    previous = {signal.SIGINT: signal.signal(signal.SIGINT, signal.SIG_IGN)}
+    previous[signal.SIGTERM] = signal.signal(signal.SIGTERM, signal.SIG_DFL)
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
 WORKER_PROFILER = "distributed.worker.profile.enabled"
@@ -738,13 +748,45 @@ record's chunks) is mapped and faulted in anew each time: a start-up point took 
 (docs/sweeps.md). The workers a sweep starts itself run without it."""
 
 
-class Engine:
-    """A Dask client on a local cluster (``workers`` processes, one thread each) or on ``scheduler``."""
+START_METHOD = "distributed.worker.multiprocessing-method"
+"""Dask setting of how a nanny starts its worker process (``spawn``, ``fork`` or ``forkserver``)."""
+START_METHODS = ("spawn", "fork", "forkserver")
 
-    def __init__(self, workers: int | None = None, scheduler: str | None = None):
+
+def worker_start_method() -> str:
+    """How the local cluster of a sweep starts its workers, unless told: Dask's :data:`START_METHOD` where the
+    user's Dask configuration names it (a YAML file or a ``DASK_*`` environment variable, or a
+    ``dask.config.set`` to other than Dask's default ``spawn``); else ``fork`` on Linux and ``spawn`` elsewhere.
+
+    A forked worker begins as a copy of the client after its checks: with its imports (some 0.8 s of a
+    spawned worker's start for the kinelectric start-up) and the problem the checks built (its systems and
+    their compiled functions, :func:`worker_problem`). Dask supports the fork start; the client's other
+    threads (Dask's event loop, idle at that moment) do not exist in the fork. Not on macOS, where system
+    libraries are not safe to use after a fork.
+    """
+    import dask
+
+    named = dask.config.get(START_METHOD, default=None, config=dask.config.collect())
+    if named is None and dask.config.get(START_METHOD, default="spawn") != "spawn":
+        named = dask.config.get(START_METHOD)
+    if named is not None:
+        return str(named)
+    return "fork" if sys.platform.startswith("linux") else "spawn"
+
+
+class Engine:
+    """A Dask client on a local cluster (``workers`` processes, one thread each) or on ``scheduler``.
+
+    ``start_method`` (local cluster only): how the workers start, one of :data:`START_METHODS`; None:
+    :func:`worker_start_method`. The one used is :attr:`start_method` (None on a scheduler's cluster).
+    """
+
+    def __init__(self, workers: int | None = None, scheduler: str | None = None, start_method: str | None = None):
         from dask.distributed import Client, LocalCluster
 
+        check_start_method(start_method, scheduler)
         self.cluster = None
+        self.start_method: str | None = None
         if scheduler:
             try:
                 self.client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
@@ -775,15 +817,21 @@ class Engine:
             import dask
 
             n = 2 if workers is None else workers
-            # the workers inherit it: Ctrl-C reaches the whole process group; and without the statistical
-            # profiler, which samples the task thread's stack every 10 ms on the worker's event loop (the
-            # start-up's points took 5 % longer with it), nor Dask's malloc trim setting (9 %, docs/sweeps.md)
-            with sigint_ignored(), dask.config.set({WORKER_PROFILER: False, WORKER_MALLOC_TRIM: None}):
+            self.start_method = start_method or worker_start_method()
+            # the workers inherit the signals' handling: Ctrl-C reaches the whole process group; and they run
+            # without the statistical profiler, which samples the task thread's stack every 10 ms on the
+            # worker's event loop (the start-up's points took 5 % longer with it), and without Dask's malloc
+            # trim setting (9 %, docs/sweeps.md)
+            settings = {WORKER_PROFILER: False, WORKER_MALLOC_TRIM: None, START_METHOD: self.start_method}
+            with signals_for_new_workers(), dask.config.set(settings):
                 self.cluster = LocalCluster(
                     n_workers=n,
                     threads_per_worker=1,
                     processes=True,
                     dashboard_address=None,
+                    # (no dashboard; the scheduler's small HTTP server, health and metrics, on a free local
+                    # port instead of Dask's 8787, which a second sweep or the user's own cluster may hold)
+                    scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
                     silence_logs=logging.CRITICAL,
                 )
             self.client = Client(self.cluster)
@@ -797,6 +845,16 @@ class Engine:
         self.client.close()
         if self.cluster is not None:
             self.cluster.close()
+
+
+def check_start_method(value: str | None, scheduler: str | None) -> None:
+    """``start_method`` is one of :data:`START_METHODS`, and only for the local cluster."""
+    if value is None:
+        return
+    if scheduler:
+        raise InputError("start_method", "applies to the local cluster only; a scheduler's workers are its owner's")
+    if value not in START_METHODS:
+        raise InputError("start_method", f"expected one of {', '.join(START_METHODS)}, got {value!r}")
 
 
 def check_workers(value: int | None, scheduler: str | None) -> None:
@@ -929,6 +987,7 @@ def run_sweep(plan: SweepPlan, engine: Engine, *, progress: bool = True) -> dict
             "engine": ENGINE,
             "workers": engine.workers,
             "scheduler": engine.address,
+            "start_method": engine.start_method,
             "problem": plan.problem.ref,
             "cases": list(plan.cases),
             "cases_left_out": dict(plan.cases_left_out),
@@ -983,11 +1042,14 @@ def sweep(
     scheduler: str | None = None,
     progress: bool = False,
     notes: Callable[[str], None] | None = None,
+    start_method: str | None = None,
 ) -> dict:
     """Plan (every check first), start the engine and run a sweep; returns the sweep's summary (module
     docstring; ``workbench sweep`` is this with flags). ``notes`` is called with each note on the plan before
-    anything runs (a case left out); the summary holds them too."""
+    anything runs (a case left out); the summary holds them too. ``start_method``: how a local cluster's
+    workers start (:class:`Engine`)."""
     check_workers(workers, scheduler)
+    check_start_method(start_method, scheduler)
     plan = plan_sweep(
         source, params, mode=mode, cases=list(cases) if cases else None, t_end=t_end, fs=fs, metrics=metrics, out=out
     )
@@ -997,7 +1059,7 @@ def sweep(
     if notes is not None:
         for case, why in plan.cases_left_out.items():
             notes(f"case '{case}' left out: {why} (--case names the cases to sweep)")
-    engine = Engine(workers, scheduler)
+    engine = Engine(workers, scheduler, start_method)
     try:
         return run_sweep(plan, engine, progress=progress)
     finally:

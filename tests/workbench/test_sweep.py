@@ -5,6 +5,8 @@ before any work. Engine-level: imports no problems."""
 from __future__ import annotations
 
 import json
+import signal
+import sys
 import textwrap
 from pathlib import Path
 
@@ -12,18 +14,22 @@ import numpy as np
 import pytest
 import xarray as xr
 
+from workbench import interrupts
+from workbench import sweep as sweep_module
 from workbench.cli import main
 from workbench.components.mechanics import Inertia, SpringDamper, TorqueRamp
 from workbench.errors import InputError
 from workbench.sweep import (
     Engine,
     ProblemRef,
+    check_start_method,
     match_parameters,
     parse_param,
     plan_sweep,
     points_of,
     resolve_axes,
     run_sweep,
+    worker_start_method,
 )
 from workbench.system import System
 
@@ -101,13 +107,14 @@ def test_failed_point_is_recorded_and_a_resumed_sweep_reruns_only_it(spec, tmp_p
     """LocalCluster of 2 workers (the CLI's own), 2 points: c = 500 N m/rad runs; c = 1e9 N m/rad makes the
     shaft mode (3e5 rad/s) far too fast for RK4 at h = 0.25 ms, the run turns non-finite and the point
     fails. With a fresh compile cache the shared code is built once for both workers."""
-    monkeypatch.setenv("WORKBENCH_CACHE", str(tmp_path / "cache"))  # inherited by the spawned workers
+    monkeypatch.setenv("WORKBENCH_CACHE", str(tmp_path / "cache"))  # inherited by the workers
     out = tmp_path / "sweep"
     argv = ["sweep", str(spec), "--param", "shaft.c=500,1e9", "--metric", PEAK, "--workers", "2"]
     argv += ["--out", str(out), "--quiet"]
     assert main(argv) == 1  # a point failed
     s = read(out / "summary.json")
     assert s["engine"] == "dask" and s["workers"] == 2 and s["scheduler"].startswith("tcp://")
+    assert s["start_method"] == ("fork" if sys.platform.startswith("linux") else "spawn")
     ok, bad = s["points"]
     assert ok["params"] == {"shaft.c": 500.0} and ok["status"] == "ok" and ok["error"] is None
     assert bad["params"] == {"shaft.c": 1e9} and bad["status"] == "failed"
@@ -199,6 +206,57 @@ def test_an_unknown_metric_stops_at_the_first_finished_point(spec, tmp_path, eng
         run_sweep(plan, engine, progress=False)
     assert info.value.field == "--metric" and "torque_Nm_peak_abs.shaft.torque" in info.value.message
     assert not (tmp_path / "m" / "summary.json").exists()
+
+
+# ------------------------------------------------------------------------------------------ workers' start
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="workers are forked on Linux only")
+def test_local_workers_are_forks_that_hold_the_problem_the_checks_built(spec, tmp_path):
+    """Forked after the checks, a worker holds the client's build (no imports, no rebuilt systems); a spawned
+    worker (``start_method="spawn"``) starts empty. The worker's own ``WORKER_PROBLEMS`` is read there (the
+    module travels by reference)."""
+    plan = plan_sweep(str(spec), ["shaft.d=0,2"], out=tmp_path / "f")
+    assert plan.problem in sweep_module.WORKER_PROBLEMS  # the checks' build, kept in this process
+
+    def held() -> bool:
+        return plan.problem in sweep_module.WORKER_PROBLEMS
+
+    for method, expected in (("fork", True), ("spawn", False)):
+        e = Engine(workers=1, start_method=method)
+        try:
+            assert e.start_method == method
+            assert list(e.client.run(held).values()) == [expected], method
+        finally:
+            e.close()
+
+
+def test_forked_workers_ignore_ctrl_c_and_die_on_sigterm_whatever_the_client_does():
+    """The CLI turns SIGINT and SIGTERM into stop requests in the client; its forks must not inherit that (a
+    worker that only notes SIGTERM would outlive a ``kill`` of the process group)."""
+    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    with interrupts.soft_interrupts((signal.SIGINT, signal.SIGTERM)):
+        assert signal.getsignal(signal.SIGTERM) is interrupts.request
+        e = Engine(workers=1)
+        try:
+            handlers = e.client.run(lambda: (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)))
+        finally:
+            e.close()
+        assert signal.getsignal(signal.SIGTERM) is interrupts.request  # the client's own are back
+    assert list(handlers.values()) == [(signal.SIG_IGN, signal.SIG_DFL)]
+    assert {s: signal.getsignal(s) for s in before} == before
+
+
+def test_the_start_method_follows_the_user_s_dask_configuration_and_is_checked(monkeypatch):
+    monkeypatch.setenv("DASK_DISTRIBUTED__WORKER__MULTIPROCESSING_METHOD", "forkserver")
+    assert worker_start_method() == "forkserver"
+    monkeypatch.setenv("DASK_DISTRIBUTED__WORKER__MULTIPROCESSING_METHOD", "spawn")
+    assert worker_start_method() == "spawn"  # named: kept, though it is Dask's default
+    monkeypatch.delenv("DASK_DISTRIBUTED__WORKER__MULTIPROCESSING_METHOD")
+    assert worker_start_method() == ("fork" if sys.platform.startswith("linux") else "spawn")
+    with pytest.raises(InputError, match="one of spawn, fork, forkserver, got 'thread'") as info:
+        check_start_method("thread", None)
+    assert info.value.field == "start_method"
+    with pytest.raises(InputError, match="local cluster only"):
+        Engine(scheduler="tcp://127.0.0.1:9", start_method="fork")  # refused before any connection
 
 
 # ------------------------------------------------------------------------------------------ bad input

@@ -759,10 +759,10 @@ def worker_start_method() -> str:
     ``dask.config.set`` to other than Dask's default ``spawn``); else ``fork`` on Linux and ``spawn`` elsewhere.
 
     A forked worker begins as a copy of the client after its checks: with its imports (some 0.8 s of a
-    spawned worker's start for the kinelectric start-up) and the problem the checks built (its systems and
-    their compiled functions, :func:`worker_problem`). Dask supports the fork start; the client's other
-    threads (Dask's event loop, idle at that moment) do not exist in the fork. Not on macOS, where system
-    libraries are not safe to use after a fork.
+    spawned worker's start for the kinelectric start-up) and the problem the checks built (its systems,
+    :func:`worker_problem`; each worker compiles or loads the compiled run itself). Dask supports the fork
+    start; the client's other threads (Dask's event loop, idle at that moment) do not exist in the fork. Not
+    on macOS, where system libraries are not safe to use after a fork.
     """
     import dask
 

@@ -170,9 +170,13 @@ def accumulation_source(name: str, acc: Accumulation, f: ca.Function) -> str:
         bad = bad or (f.nnz_in(i) != step.nnz_in(i) and not per_step_in[i]) or (i < k and per_step_in[i])
     for i in range(f.n_out()):
         bad = bad or f.nnz_out(i) != (step.nnz_out(i) if i < k else n * step.nnz_out(i))
-    bad = bad or any(not k <= o < f.n_out() for o in acc.sums) or len(set(acc.sums)) != len(acc.sums)
     if bad:
         raise WorkbenchError(f"{name}: not {n} accumulated steps of {step.name()} with {k} fed-back values")
+    if any(not k <= o < f.n_out() for o in acc.sums) or len(set(acc.sums)) != len(acc.sums):
+        raise WorkbenchError(
+            f"{name}: sums {list(acc.sums)} must name distinct per-step outputs, each in {k}..{f.n_out() - 1} "
+            f"(outputs 0..{k - 1} are the fed-back values)"
+        )
     offsets = np.concatenate([[0], np.cumsum([step.nnz_out(i) for i in range(k)])]).astype(int)
     lines = [
         "",

@@ -164,5 +164,9 @@ def test_a_loop_over_a_function_of_another_layout_is_refused():
         accumulation_source("run_steps", Accumulation(acc.step, 6, 2), run)
     with pytest.raises(WorkbenchError, match="fed-back values"):
         accumulation_source("run_steps", Accumulation(acc.step, 5, 3), run)
-    with pytest.raises(WorkbenchError, match="fed-back values"):  # a sum of a fed-back output
-        accumulation_source("run_steps", Accumulation(acc.step, 5, 2, sums=(1,)), run)
+    with pytest.raises(WorkbenchError, match=r"sums \[1\] must name distinct per-step outputs, each in 2\.\.3"):
+        accumulation_source("run_steps", Accumulation(acc.step, 5, 2, sums=(1,)), run)  # a fed-back output
+    with pytest.raises(WorkbenchError, match=r"sums \[2, 2\]"):
+        accumulation_source("run_steps", Accumulation(acc.step, 5, 2, sums=(2, 2)), run)
+    with pytest.raises(WorkbenchError, match=r"sums \[4\]"):
+        accumulation_source("run_steps", Accumulation(acc.step, 5, 2, sums=(4,)), run)

@@ -244,6 +244,65 @@ def plant_rhs(rhs: ca.Function, lay: SampledLayout) -> ca.Function:
     return ca.Function("rhs_plant", args, [rhs.call(args)[0] * mask], rhs.name_in(), rhs.name_out())
 
 
+@dataclass(frozen=True)
+class PeriodStart:
+    """What both period functions build first: the expanded functions, the period's arguments and the
+    sample at t_k (the commands and the controller's Euler step, with the currently applied holds)."""
+
+    f: ca.Function
+    y: ca.Function
+    f_plant: ca.Function
+    X: ca.MX
+    Pend: ca.MX
+    Tk: ca.MX
+    P: ca.MX
+    Uext: ca.MX
+    mask: ca.DM
+    cmd: ca.MX
+    f0: ca.MX
+    x_step: ca.MX
+    held: ca.MX
+    """The holds' values over the period: the pending ones (delay 1) or the new commands at once (delay 0)."""
+
+
+def period_start(
+    system: System, lay: SampledLayout, Ts: float, m: int, delay: int, y_index: list[int] | None
+) -> PeriodStart:
+    """The shared beginning of :func:`period_function` and :func:`dense_period_function`."""
+    f, y, commands = sampled_functions(system, lay, y_index)
+    f_plant = plant_rhs(f, lay)
+    nx, nh, ne, npar = len(system.x_names), len(lay.holds), len(lay.iu_ext), len(system.p_names)
+    X, Pend, Tk, P = ca.MX.sym("x", nx), ca.MX.sym("pending", nh), ca.MX.sym("t_k"), ca.MX.sym("p", npar)
+    Uext = ca.MX.sym("U_ext", external_rows(ne), m)
+    mask = ca.DM(lay.mask)
+    u0 = lay.u_full(Uext[:, 0] if ne else [], Pend)
+    cmd = commands(Tk, X, P, u0)
+    f0 = f(Tk, X, P, u0)
+    x_step = X + Ts * (1 - mask) * f0
+    held = Pend if delay == 1 else cmd
+    return PeriodStart(f, y, f_plant, X, Pend, Tk, P, Uext, mask, cmd, f0, x_step, held)
+
+
+def fused_outputs(f_plant: ca.Function, y: ca.Function) -> ca.Function | None:
+    """``(t, x, p, u) -> (f_plant, y)`` as one CSE'd function, where both are expanded (SX): at an output
+    instant inside a period the outputs and the next step's first stage share their work. None otherwise."""
+    if not (f_plant.is_a("SXFunction") and y.is_a("SXFunction")):
+        return None
+    args = f_plant.sx_in()
+    return ca.Function("f_and_y", args, [*f_plant.call(args), *y.call(args)], {"cse": True})
+
+
+def period_result(s: PeriodStart, x_next, xs: list, ys: list) -> ca.Function:
+    """The period function ``(x, pending, t_k, p, U_ext) -> (x_next, pending_next, X, Y)`` of what was built."""
+    return ca.Function(
+        "control_period",
+        [s.X, s.Pend, s.Tk, s.P, s.Uext],
+        [x_next, s.cmd, ca.horzcat(*xs), ca.horzcat(*ys)],
+        ["x", "pending", "t_k", "p", "U_ext"],
+        ["x_next", "pending_next", "X", "Y"],
+    )
+
+
 def period_function(
     system: System, lay: SampledLayout, Ts: float, m: int, substeps: int, delay: int, y_index: list[int] | None = None
 ) -> ca.Function:
@@ -254,49 +313,29 @@ def period_function(
     (``y_index`` of them, default all) at the m output times
     t_k + (1..m) T_s / m.
     """
-    f, y, commands = sampled_functions(system, lay, y_index)
-    f_plant = plant_rhs(f, lay)
-    nx, nh, ne, npar = len(system.x_names), len(lay.holds), len(lay.iu_ext), len(system.p_names)
-    X, Pend, Tk, P = ca.MX.sym("x", nx), ca.MX.sym("pending", nh), ca.MX.sym("t_k"), ca.MX.sym("p", npar)
-    Uext = ca.MX.sym("U_ext", external_rows(ne), m)
-    mask = ca.DM(lay.mask)
-    # sample: commands and the controller's Euler step, with the currently applied holds
-    u0 = lay.u_full(Uext[:, 0] if ne else [], Pend)
-    cmd = commands(Tk, X, P, u0)
-    f0 = f(Tk, X, P, u0)
-    x_step = X + Ts * (1 - mask) * f0
-    held = Pend if delay == 1 else cmd  # with delay 0 the new command acts at once
+    s = period_start(system, lay, Ts, m, delay, y_index)
+    ne, Tk, P, Uext, mask = len(lay.iu_ext), s.Tk, s.P, s.Uext, s.mask
     dt = Ts / m
     h = dt / substeps
-    xs, ys, xk = [], [], X
+    xs, ys, xk = [], [], s.X
     # Where nothing changes between an output instant and the next step (no external inputs, inside a
     # period), the outputs and the next step's first stage k1 = f(t, x) are one CSE'd function, and at
     # the period's start (delay 1) the controller's f(t_k, x, u0) is the first step's k1.
-    fuse = ne == 0 and delay == 1 and f_plant.is_a("SXFunction") and y.is_a("SXFunction")
-    fy = None
-    if fuse:
-        args = f_plant.sx_in()
-        fy = ca.Function("f_and_y", args, [*f_plant.call(args), *y.call(args)], {"cse": True})
-    k1 = mask * f0 if fuse else None
+    fy = fused_outputs(s.f_plant, s.y) if ne == 0 and delay == 1 else None
+    k1 = mask * s.f0 if fy is not None else None
     for j in range(m):
-        uj = lay.u_full(Uext[:, j] if ne else [], held)
-        xk = rk4_steps(f_plant, Tk + j * dt, xk, P, uj, h, substeps, k1=k1)
+        uj = lay.u_full(Uext[:, j] if ne else [], s.held)
+        xk = rk4_steps(s.f_plant, Tk + j * dt, xk, P, uj, h, substeps, k1=k1)
         if j == m - 1:
-            xk = mask * xk + (1 - mask) * x_step  # the controller's states take their step at the period's end
-            ys.append(y(Tk + (j + 1) * dt, xk, P, uj))
+            xk = mask * xk + (1 - mask) * s.x_step  # the controller's states take their step at the period's end
+            ys.append(s.y(Tk + (j + 1) * dt, xk, P, uj))
         elif fy is not None:
             k1, yj = fy(Tk + (j + 1) * dt, xk, P, uj)
             ys.append(yj)
         else:
-            ys.append(y(Tk + (j + 1) * dt, xk, P, uj))
+            ys.append(s.y(Tk + (j + 1) * dt, xk, P, uj))
         xs.append(xk)
-    return ca.Function(
-        "control_period",
-        [X, Pend, Tk, P, Uext],
-        [xk, cmd, ca.horzcat(*xs), ca.horzcat(*ys)],
-        ["x", "pending", "t_k", "p", "U_ext"],
-        ["x_next", "pending_next", "X", "Y"],
-    )
+    return period_result(s, xk, xs, ys)
 
 
 def dense_period_function(
@@ -311,34 +350,22 @@ def dense_period_function(
     their step. Needs a system without external inputs (they are held per output sample, which a step
     may straddle): :meth:`Sampled.check_setup` refuses it before the run.
     """
-    f, y, commands = sampled_functions(system, lay, y_index)
-    f_plant = plant_rhs(f, lay)
-    nx, nh, ne, npar = len(system.x_names), len(lay.holds), len(lay.iu_ext), len(system.p_names)
-    if ne:
+    if lay.iu_ext:
         raise InputError("inner.dense_output", "needs a sampled run without external inputs")
-    X, Pend, Tk, P = ca.MX.sym("x", nx), ca.MX.sym("pending", nh), ca.MX.sym("t_k"), ca.MX.sym("p", npar)
-    Uext = ca.MX.sym("U_ext", external_rows(ne), m)
-    mask = ca.DM(lay.mask)
-    u0 = lay.u_full([], Pend)
-    cmd = commands(Tk, X, P, u0)
-    f0 = f(Tk, X, P, u0)
-    x_step = X + Ts * (1 - mask) * f0
-    held = Pend if delay == 1 else cmd
-    u = lay.u_full([], held)
+    s = period_start(system, lay, Ts, m, delay, y_index)
+    Tk, P, mask, y = s.Tk, s.P, s.mask, s.y
+    u = lay.u_full([], s.held)
     h = Ts / steps
 
     def g(t, xx):
-        return f_plant(t, xx, P, u)
+        return s.f_plant(t, xx, P, u)
 
-    fy = None
-    if f_plant.is_a("SXFunction") and y.is_a("SXFunction"):
-        args = f_plant.sx_in()
-        fy = ca.Function("f_and_y", args, [*f_plant.call(args), *y.call(args)], {"cse": True})
+    fy = fused_outputs(s.f_plant, y)
     # with delay 1 the plant sees the holds' current values, as the controller's f(t_k) did: its first stage
-    k1 = mask * f0 if delay == 1 else g(Tk, X)
+    k1 = mask * s.f0 if delay == 1 else g(Tk, s.X)
     xs: list = [None] * m
     ys: list = [None] * m
-    x = X
+    x = s.X
     for i in range(steps):
         x_next, stages = rk4_stages(g, Tk + i * h, x, h, k1)
         k1 = None
@@ -348,7 +375,7 @@ def dense_period_function(
                 continue
             t_j = Tk + (j + 1) * (Ts / m)
             if j == m - 1:
-                xs[j] = mask * x_next + (1 - mask) * x_step  # the controller's states step at the period's end
+                xs[j] = mask * x_next + (1 - mask) * s.x_step  # the controller's states step at the period's end
                 ys[j] = y(t_j, xs[j], P, u)
             elif at == (i + 1) * m:
                 xs[j] = x_next
@@ -362,13 +389,7 @@ def dense_period_function(
         if k1 is None and i + 1 < steps:
             k1 = g(Tk + (i + 1) * h, x_next)
         x = x_next
-    return ca.Function(
-        "control_period",
-        [X, Pend, Tk, P, Uext],
-        [xs[-1], cmd, ca.horzcat(*xs), ca.horzcat(*ys)],
-        ["x", "pending", "t_k", "p", "U_ext"],
-        ["x_next", "pending_next", "X", "Y"],
-    )
+    return period_result(s, xs[-1], xs, ys)
 
 
 def external_rows(n: int) -> int:

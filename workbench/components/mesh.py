@@ -258,29 +258,24 @@ class GearMesh(Block):
 
     def parameters(self):
         without = "" if self.transmission_error else "; not built: give the mesh transmission_error=True to vary it"
+        te = [
+            Parameter(
+                name,
+                0.0,
+                "m",
+                -1e-3,
+                1e-3,
+                f"transmission-error path, {which} mesh harmonic amplitude{without}",
+                build_time=not self.transmission_error,
+            )
+            for name, which in (("te1", "1st"), ("te2", "2nd"))
+        ]
         return [
             Parameter("D", 0.05, "1", 0.0, 10.0, "damping factor"),
             Parameter("scale", 1.0, "1", 1e-6, 1e6, "factor on the stiffness table"),
             Parameter("backlash", 50e-6, "m", 0.0, 1.0, "backlash along the normal line of action"),
             Parameter("offset", 0.0, "m", -1e-2, 1e-2, "constant deflection offset (planet position errors)"),
-            Parameter(
-                "te1",
-                0.0,
-                "m",
-                -1e-3,
-                1e-3,
-                f"transmission-error path, 1st mesh harmonic amplitude{without}",
-                build_time=not self.transmission_error,
-            ),  # fmt: skip
-            Parameter(
-                "te2",
-                0.0,
-                "m",
-                -1e-3,
-                1e-3,
-                f"transmission-error path, 2nd mesh harmonic amplitude{without}",
-                build_time=not self.transmission_error,
-            ),  # fmt: skip
+            *te,
             Parameter("phase", 0.0, "rad", doc="mesh phase offset of this mesh"),
         ]
 
